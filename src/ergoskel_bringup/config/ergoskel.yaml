@@ -1,0 +1,102 @@
+# ergoskel parameters: one block per node (ros2 run/launch and ergoskel replay).
+# Made by `ergoskel params`; units and ranges are enforced when loaded.
+
+insole:
+  ros__parameters:
+    # voltage-to-force polynomial of sensor 1 (heel) [N/V^k, ascending k, range [-100000, 100000]]
+    ffs1_poly: [1.8274, 67.862, 27.1549, -9.1208, 2.0291]
+    # voltage-to-force polynomial of sensor 2 (lateral midfoot) [N/V^k, ascending k, range [-100000, 100000]]
+    ffs2_poly: [1.9405, 72.0596, 28.8346, -9.685, 2.1546]
+    # voltage-to-force polynomial of sensor 3 (first metatarsal head) [N/V^k, ascending k, range [-100000, 100000]]
+    ffs3_poly: [1.884, 69.9608, 27.9948, -9.4029, 2.0919]
+    # voltage-to-force polynomial of sensor 4 (hallux) [N/V^k, ascending k, range [-100000, 100000]]
+    ffs4_poly: [1.7898, 66.4628, 26.595, -8.9327, 1.9873]
+    # amplifier output at the sensor rating; at or above it a sensor reads saturated [V, range [0.1, 24]]
+    full_scale_voltage_v: 4.0
+    # rated force of one FlexiForce sensor (150 lbf); forces are clipped to it [N, range [1, 10000]]
+    force_max_n: 667.23
+    # constant added to the sensor sum for the load no sensor sees (seed Table 5) [N, range [-10000, 10000]]
+    force_offset_n: 160.8682
+
+cop:
+  ros__parameters:
+    # position of sensors 1-4 along the sole, forward from the heel edge (heel, lateral midfoot, first metatarsal head, hallux; seed Figure 16 layout) [m, range [-0.1, 0.5]]
+    sensor_x_m: [0.035, 0.115, 0.175, 0.235]
+    # COP weighting factors alpha_1..alpha_4 (seed Table 4) [1, range [0, 100]]
+    weights: [2.7412, 5.9317, 1.4289, 2.5017]
+    # weighted insole load below which the COP is undefined (NaN) [N, range [0, 10000]]
+    min_force_n: 20.0
+
+hd:
+  ros__parameters:
+    # beta_1, weight of the insole total force [m/N, range [-1, 1]]
+    beta_force_m_per_n: 3.8339e-06
+    # beta_2, weight of the insole COP along the sole [m/m, range [-100, 100]]
+    beta_cop: -0.17563
+    # beta_3, weight of the torso flexion from vertical [m/rad, range [-10, 10]]
+    beta_torso_m_per_rad: 0.33808
+    # epsilon, regression intercept [m, range [-10, 10]]
+    epsilon_m: 0.040131
+
+required_torque:
+  ros__parameters:
+    # wearer body mass BW (50th-percentile male, the seed sized the device for it) [kg, range [30, 200]]
+    body_mass_kg: 78.0
+    # wearer stature HT [m, range [1.2, 2.2]]
+    height_m: 1.75
+    # load handled in the task, W in Eq. 2.1 (applied throughout, as in the seed) [kg, range [0, 50]]
+    load_mass_kg: 10.0
+    # UBW / BW (seed pseudo code 3.1.1) [1, range [0.3, 0.7]]
+    upper_body_mass_fraction: 0.48
+    # CTM / HT, L5/S1 to upper-body centre of mass (seed pseudo code 3.1.2) [1, range [0.1, 0.4]]
+    trunk_com_height_fraction: 0.23
+    # torsion spring rate k (Eq. 3); chosen so the spring carries about a third of a deep stoop [N.m/rad, range [0, 500]]
+    spring_k_nm_per_rad: 20.0
+    # spring preload at zero hip flexion [N.m, range [0, 100]]
+    spring_preload_nm: 0.0
+    # share of (tau_1 - tau_2) the motor adds [%, range [0, 100]]
+    assist_percent: 100.0
+    # torso flexion below which the motor command is zero (seed: 85 deg from horizontal) [rad, range [0, 0.785398]]
+    engage_start_rad: 0.08726646259971647
+    # torso flexion at which the motor command is fully engaged [rad, range [0.0174533, 1.0472]]
+    engage_full_rad: 0.2617993877991494
+
+pid:
+  ros__parameters:
+    # proportional gain Kp [A/(N.m), range [0, 10]]
+    kp: 0.1
+    # integral gain Ki [A/(N.m.s), range [0, 1000]]
+    ki: 80.0
+    # derivative gain Kd (on the measured torque) [A.s/(N.m), range [0, 1]]
+    kd: 0.0
+    # time constant of the derivative low-pass [s, range [1e-05, 1]]
+    derivative_filter_tau_s: 0.005
+    # back-calculation time constant, at least one sample; larger unwinds slower [s, range [1e-05, 1000]]
+    antiwindup_tau_s: 0.002
+    # motor current command limit (the seed drew 8-9 A at its peak) [A, range [0.1, 100]]
+    current_limit_a: 12.0
+    # controller period; the seed sampled at 1 kHz [s, range [1e-05, 0.1], read-only]
+    sample_period_s: 0.001
+
+motor:
+  ros__parameters:
+    # armature inductance L (seed Table 1) [H, range [1e-06, 1], read-only]
+    inductance_h: 0.0137
+    # armature resistance R (seed Table 1) [ohm, range [0.001, 100], read-only]
+    resistance_ohm: 1.28
+    # torque constant Kt (seed Table 1, read as SI) [N.m/A, range [0.0001, 10], read-only]
+    kt_nm_per_a: 0.1157
+    # back-EMF constant Ke (seed Table 1, read as SI) [V.s/rad, range [0.0001, 10], read-only]
+    ke_v_s_per_rad: 0.1157
+    # rotor inertia J (seed Table 1: 13.41, read as oz.in^2) [kg.m^2, range [0, 1], read-only]
+    rotor_inertia_kg_m2: 0.0002452684094622
+    # viscous friction b (seed Table 1: 0.33, read as oz.in/krpm) [N.m.s/rad, range [0, 1], read-only]
+    damping_nm_s_per_rad: 2.2252823215372134e-05
+    # motor turns per hip turn; 60 puts the seed peak of 56 N.m at 8 A, as the seed drew [1, range [1, 500], read-only]
+    gear_ratio: 60.0
+    # drive supply; the terminal voltage is clipped to it [V, range [1, 400]]
+    supply_voltage_v: 48.0
+    # low-pass on the hip acceleration estimate used for the rotor inertia torque [s, range [0.0001, 1]]
+    accel_filter_tau_s: 0.01
+    # simulation step (zero-order hold) [s, range [1e-05, 0.1], read-only]
+    sample_period_s: 0.001

@@ -1,0 +1,1 @@
+"""Launch and parameter files of ergoskel; no code of its own."""

@@ -1,0 +1,18 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>ergoskel_bringup</name>
+  <version>0.1.0</version>
+  <description>Parameter files (and, with the node graph, launch files) of the ergoskel stack.</description>
+  <maintainer email="dev@ergoskel.org">ergoskel developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>ergoskel_sensing</exec_depend>
+  <exec_depend>ergoskel_estimation</exec_depend>
+  <exec_depend>ergoskel_control</exec_depend>
+  <exec_depend>ergoskel_motor_sim</exec_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,22 @@
+from glob import glob
+
+from setuptools import setup
+
+package_name = 'ergoskel_bringup'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=[package_name],
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    install_requires=['setuptools'],
+    zip_safe=True,
+    maintainer='ergoskel developers',
+    maintainer_email='dev@ergoskel.org',
+    description='Parameter and launch files of the ergoskel stack.',
+    license='Apache-2.0',
+)

@@ -1,0 +1,1 @@
+"""Shared pieces of the ergoskel stack that are not a pipeline stage."""

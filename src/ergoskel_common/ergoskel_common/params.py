@@ -1,0 +1,172 @@
+"""Typed, range-checked stage parameters shared by the embedded replay and the ROS nodes.
+
+Each stage declares a frozen dataclass whose fields are made with :func:`param`:
+the default, its unit, where the number comes from, and its valid range. The
+same declaration feeds three consumers:
+
+* ``ergoskel replay --params FILE`` (:func:`load_yaml`, :func:`build`),
+* the rclpy nodes, which turn each field into a declared ROS parameter with a
+  ``ParameterDescriptor`` (units in the description, a floating-point range),
+* the parameter file ``ergoskel_bringup/config/ergoskel.yaml``.
+
+A value out of range, of the wrong type, or inconsistent with its siblings
+raises :class:`ParamError` naming the parameter; nothing is half-applied
+because every stage config is immutable and rebuilt whole.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, TypeVar
+
+import yaml
+
+T = TypeVar('T')
+
+
+class ParamError(ValueError):
+    """A parameter value that the stack refuses, with the reason."""
+
+
+def param(
+    default: Any,
+    *,
+    unit: str,
+    doc: str,
+    low: float | None = None,
+    high: float | None = None,
+    read_only: bool = False,
+) -> Any:
+    """Declare a stage parameter (a dataclass field with its metadata).
+
+    ``low``/``high`` bound a float or every element of a float list (inclusive).
+    ``read_only`` marks values whose change mid-run makes no sense (sample
+    period, sensor count); the ROS nodes declare them read-only.
+    """
+    meta = {'unit': unit, 'doc': doc, 'low': low, 'high': high, 'read_only': read_only}
+    if isinstance(default, (list, tuple)):
+        return dataclasses.field(default=tuple(default), metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+@dataclasses.dataclass(frozen=True)
+class ParamInfo:
+    """What a node needs to declare one parameter."""
+
+    name: str
+    default: Any
+    unit: str
+    doc: str
+    low: float | None
+    high: float | None
+    read_only: bool
+
+    @property
+    def description(self) -> str:
+        return f'{self.doc} [{self.unit}]'
+
+
+def infos(cls: type) -> list[ParamInfo]:
+    """The declared parameters of a stage config class, in field order."""
+    out = []
+    for f in dataclasses.fields(cls):
+        m = f.metadata
+        out.append(ParamInfo(f.name, f.default, m['unit'], m['doc'], m['low'], m['high'],
+                             m['read_only']))
+    return out
+
+
+def _coerce(info: ParamInfo, value: Any) -> Any:
+    """Check one value against its declaration; return it in the declared type."""
+    default = info.default
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise ParamError(f'{info.name}: expected true/false, got {value!r}')
+        return value
+    if isinstance(default, str):
+        if not isinstance(value, str):
+            raise ParamError(f'{info.name}: expected a string, got {value!r}')
+        return value
+    if isinstance(default, tuple):
+        if not isinstance(value, (list, tuple)) or isinstance(value, str):
+            raise ParamError(f'{info.name}: expected a list of numbers, got {value!r}')
+        if len(value) != len(default):
+            raise ParamError(f'{info.name}: expected {len(default)} numbers, got {len(value)}')
+        return tuple(_check_float(info, v) for v in value)
+    if isinstance(default, int):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ParamError(f'{info.name}: expected an integer, got {value!r}')
+        _check_range(info, float(value))
+        return value
+    return _check_float(info, value)
+
+
+def _check_float(info: ParamInfo, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParamError(f'{info.name}: expected a number, got {value!r}')
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParamError(f'{info.name}: must be finite, got {value}')
+    _check_range(info, value)
+    return value
+
+
+def _check_range(info: ParamInfo, value: float) -> None:
+    if info.low is not None and value < info.low:
+        raise ParamError(f'{info.name}: {value} is below its minimum {info.low} {info.unit}')
+    if info.high is not None and value > info.high:
+        raise ParamError(f'{info.name}: {value} is above its maximum {info.high} {info.unit}')
+
+
+def build(cls: type[T], values: Mapping[str, Any] | None = None, base: T | None = None) -> T:
+    """A validated config of ``cls``: ``base`` (or the defaults) updated with ``values``.
+
+    Unknown names, wrong types, out-of-range values and cross-field
+    inconsistencies (the class's ``check`` method) raise :class:`ParamError`.
+    """
+    values = dict(values or {})
+    known = {i.name: i for i in infos(cls)}
+    unknown = sorted(set(values) - set(known))
+    if unknown:
+        raise ParamError(f'unknown parameter(s) {", ".join(unknown)} for {cls.__name__}; '
+                         f'known: {", ".join(known)}')
+    start = base if base is not None else cls()
+    merged = {name: getattr(start, name) for name in known}
+    for name, value in values.items():
+        merged[name] = _coerce(known[name], value)
+    cfg = cls(**merged)
+    check = getattr(cfg, 'check', None)
+    if check is not None:
+        reason = check()
+        if reason:
+            raise ParamError(f'{cls.__name__}: {reason}')
+    return cfg
+
+
+def load_yaml(path: str | Path) -> dict[str, dict[str, Any]]:
+    """Read a ROS 2 parameter file: ``{node: {ros__parameters: {name: value}}}``.
+
+    Returns ``{node: {name: value}}``. A file that is not of that shape raises
+    :class:`ParamError` naming the file and the problem.
+    """
+    path = Path(path)
+    try:
+        doc = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ParamError(f'{path}: cannot read parameter file ({exc.strerror})') from exc
+    except yaml.YAMLError as exc:
+        raise ParamError(f'{path}: not valid YAML ({exc})') from exc
+    if doc is None:
+        return {}
+    if not isinstance(doc, dict):
+        raise ParamError(f'{path}: expected a mapping of node names, got {type(doc).__name__}')
+    out: dict[str, dict[str, Any]] = {}
+    for node, body in doc.items():
+        node = str(node).lstrip('/')
+        if not isinstance(body, dict) or not isinstance(body.get('ros__parameters'), dict):
+            raise ParamError(f'{path}: node {node!r} has no "ros__parameters" mapping')
+        out[node] = dict(body['ros__parameters'])
+    return out

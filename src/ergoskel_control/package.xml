@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>ergoskel_control</name>
+  <version>0.1.0</version>
+  <description>Control stage of ergoskel: the discrete PID torque controller.</description>
+  <maintainer email="dev@ergoskel.org">ergoskel developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>ergoskel_common</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+  <test_depend>python-control-pip</test_depend>
+  <test_depend>ergoskel_motor_sim</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,19 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>ergoskel_motor_sim</name>
+  <version>0.1.0</version>
+  <description>Motor stage of ergoskel: the geared DC motor strapped to the hip and its current drive, discretised exactly.</description>
+  <maintainer email="dev@ergoskel.org">ergoskel developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>ergoskel_common</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python-control-pip</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,141 @@
+"""Whole-topic CDR encoding and decoding with numpy, for messages of a fixed layout.
+
+At 1 kHz a replay handles tens of messages per sample, and serializing or
+deserializing each one in Python (about 5-10 us with rosbags) is what a replay
+spends its time on. But every message of one topic of a lift bag has the same
+layout: the same frame_id, the same joint names, the same point fields; only
+stamps and numbers change. So a topic is a 2-D byte array, one row per
+message, and each numeric field a column of bytes at a fixed offset.
+
+:class:`FixedLayout` finds those offsets once by serializing a prototype with
+rosbags and with one field changed at a time, then reads or writes a field
+for all messages in one numpy operation. Decoding checks that every message
+has the prototype's length and the prototype's bytes everywhere outside the
+numeric fields; a topic that does not (a frame_id that changes, say) raises
+:class:`LayoutMismatch` and the caller falls back to rosbags message by
+message. Serialization stays rosbags': this module only moves numbers.
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+import struct
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+_FORMATS = {'f8': ('<d', 8, 1234567.891011), 'i4': ('<i', 4, 0x5A3C1234),
+            'u4': ('<I', 4, 0x5B3C1235), 'f4': ('<f', 4, 98765.4)}
+_PATH = re.compile(r'^(?P<attrs>[a-z_][a-z0-9_.]*?)(?:\[(?P<index>\d+)(?::(?P<fmt>f8|f4))?\])?$')
+
+
+class LayoutMismatch(ValueError):
+    """A message does not share the prototype's layout."""
+
+
+def _resolve(msg, path: str):
+    m = _PATH.match(path)
+    if not m:
+        raise ValueError(f'bad field path {path!r}')
+    *parents, leaf = m['attrs'].split('.')
+    obj = msg
+    for name in parents:
+        obj = getattr(obj, name)
+    return obj, leaf, m['index'], m['fmt']
+
+
+def _field_format(msg, path: str) -> str:
+    obj, leaf, index, fmt = _resolve(msg, path)
+    if fmt:  # a number inside a byte array (PointCloud2.data)
+        return fmt
+    value = getattr(obj, leaf)
+    if index is not None:
+        value = value[int(index)]
+    if isinstance(value, (float, np.floating)):
+        return 'f8'
+    if leaf == 'nanosec':
+        return 'u4'
+    if leaf == 'sec':
+        return 'i4'
+    raise ValueError(f'{path}: only float64 fields, stamps and byte-array numbers are supported')
+
+
+def _set(msg, path: str, value) -> None:
+    obj, leaf, index, fmt = _resolve(msg, path)
+    if fmt:
+        data = getattr(obj, leaf)
+        start = int(index)
+        size = _FORMATS[fmt][1]
+        data[start:start + size] = np.frombuffer(struct.pack(_FORMATS[fmt][0], value), np.uint8)
+    elif index is not None:
+        getattr(obj, leaf)[int(index)] = value
+    else:
+        setattr(obj, leaf, value)
+
+
+class FixedLayout:
+    """Byte offsets of numeric fields in one message type with fixed variable parts."""
+
+    def __init__(self, typestore, prototype, paths: Sequence[str]) -> None:
+        self.msgtype = prototype.__msgtype__
+        self._typestore = typestore
+        self.proto = np.frombuffer(bytes(typestore.serialize_cdr(prototype, self.msgtype)),
+                                   np.uint8)
+        if bytes(self.proto[:2]) != b'\x00\x01':
+            raise ValueError('expected little-endian CDR')
+        self.fields: dict[str, tuple[int, str]] = {}
+        mask = np.ones(self.proto.size, dtype=bool)
+        for path in paths:
+            fmt = _field_format(prototype, path)
+            pack, size, sentinel = _FORMATS[fmt]
+            probe = copy.deepcopy(prototype)
+            _set(probe, path, sentinel)
+            raw = bytes(typestore.serialize_cdr(probe, self.msgtype))
+            off = raw.find(struct.pack(pack, sentinel))
+            diff = np.nonzero(np.frombuffer(raw, np.uint8) != self.proto)[0]
+            if len(raw) != self.proto.size or off < 0 or (
+                    diff.size and (diff.min() < off or diff.max() >= off + size)):
+                raise ValueError(f'{path}: could not locate the field in {self.msgtype}')
+            self.fields[path] = (off, fmt)
+            mask[off:off + size] = False
+        self._fixed = mask
+
+    @classmethod
+    def from_raw(cls, typestore, msgtype: str, raw: bytes, paths: Sequence[str]) -> FixedLayout:
+        """Layout taken from one recorded message (its frame_id, names and sizes)."""
+        return cls(typestore, typestore.deserialize_cdr(raw, msgtype), paths)
+
+    @property
+    def size(self) -> int:
+        return int(self.proto.size)
+
+    def decode(self, raws: Sequence[bytes]) -> dict[str, np.ndarray]:
+        """Columns of every field for all ``raws``; raises :class:`LayoutMismatch`."""
+        n = len(raws)
+        blob = b''.join(raws)
+        if len(blob) != n * self.size or any(len(r) != self.size for r in raws):
+            raise LayoutMismatch(f'{self.msgtype}: messages differ in length')
+        rows = np.frombuffer(blob, np.uint8).reshape(n, self.size)
+        if n and not np.array_equal(rows[:, self._fixed],
+                                    np.broadcast_to(self.proto[self._fixed],
+                                                    (n, int(self._fixed.sum())))):
+            raise LayoutMismatch(f'{self.msgtype}: messages differ outside their numbers')
+        out = {}
+        for path, (off, fmt) in self.fields.items():
+            size = _FORMATS[fmt][1]
+            out[path] = np.ascontiguousarray(rows[:, off:off + size]).view(
+                _FORMATS[fmt][0]).ravel()
+        return out
+
+    def encode(self, columns: Mapping[str, np.ndarray]) -> list[memoryview]:
+        """One serialized message per row; fields not given keep the prototype's value."""
+        n = len(next(iter(columns.values()))) if columns else 0
+        rows = np.tile(self.proto, (n, 1))
+        for path, values in columns.items():
+            off, fmt = self.fields[path]
+            pack, size, _ = _FORMATS[fmt]
+            col = np.asarray(values).astype(pack, copy=False).reshape(n, 1)
+            rows[:, off:off + size] = col.view(np.uint8)
+        flat = memoryview(rows.reshape(-1).tobytes())
+        return [flat[k * self.size:(k + 1) * self.size] for k in range(n)]

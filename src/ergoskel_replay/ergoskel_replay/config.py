@@ -1,0 +1,34 @@
+"""The parameter file every ROS node and ``ergoskel replay`` read, made from the declarations."""
+
+from __future__ import annotations
+
+from ergoskel_common.params import infos
+
+from .graph import NODE_PARAMS
+
+
+def _yaml_value(value) -> str:
+    if isinstance(value, tuple):
+        return '[' + ', '.join(_yaml_value(v) for v in value) + ']'
+    if isinstance(value, bool):
+        return 'true' if value else 'false'
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def default_yaml() -> str:
+    """Every node's parameters at their defaults, each with its unit, range and meaning."""
+    lines = ['# ergoskel parameters: one block per node (ros2 run/launch and ergoskel replay).',
+             '# Made by `ergoskel params`; units and ranges are enforced when loaded.', '']
+    for node, klass in NODE_PARAMS.items():
+        lines += [f'{node}:', '  ros__parameters:']
+        for i in infos(klass):
+            rng = ''
+            if i.low is not None or i.high is not None:
+                rng = f', range [{i.low:g}, {i.high:g}]'
+            ro = ', read-only' if i.read_only else ''
+            lines.append(f'    # {i.doc} [{i.unit}{rng}{ro}]')
+            lines.append(f'    {i.name}: {_yaml_value(i.default)}')
+        lines.append('')
+    return '\n'.join(lines)

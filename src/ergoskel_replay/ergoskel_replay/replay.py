@@ -1,0 +1,59 @@
+"""``ergoskel replay``: a lift bag through the whole graph, outputs written whole or not at all."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import topics as T
+from .bagio import BagError, Progress, atomic_dir, read_topics, write_bag
+from .graph import GraphParams, output_streams, run
+from .report import figures, summarize
+
+
+def _check_inputs(bag: Path, inputs: dict) -> float:
+    """Refuse inputs the graph cannot honestly run on; return the sample period [s]."""
+    for topic in T.REQUIRED_INPUTS:
+        cols = inputs[topic.name]
+        t = cols['stamp_ns']
+        if t.size > 1 and np.any(np.diff(t) <= 0):
+            k = int(np.argmax(np.diff(t) <= 0)) + 1
+            raise BagError(f'{bag}: topic {topic.name}: header stamps do not increase at '
+                           f'message {k}')
+        for sig, values in cols.items():
+            bad = ~np.isfinite(values)
+            if np.any(bad):
+                k = int(np.argmax(bad))
+                raise BagError(f'{bag}: topic {topic.name}: {sig} is not finite at message {k} '
+                               f'(t = {(t[k] - t[0]) * 1e-9:.3f} s)')
+    t = inputs[T.INSOLE_VOLTAGE.name]['stamp_ns']
+    if t.size < 2:
+        raise BagError(f'{bag}: topic {T.INSOLE_VOLTAGE.name} has fewer than 2 samples')
+    return float(np.median(np.diff(t))) * 1e-9
+
+
+def replay(bag: str | Path, out: str | Path, params: GraphParams | None = None,
+           progress: Progress | None = None) -> dict:
+    """Run the graph over ``bag`` and write the output bag, summary and figures to ``out``.
+
+    Returns the summary. Raises :class:`BagError` (or ``ParamError``) with the
+    file and the problem; ``out`` is then left as it was.
+    """
+    bag, out = Path(bag), Path(out)
+    params = params or GraphParams()
+    inputs = read_topics(bag, T.REQUIRED_INPUTS, progress)
+    dt = _check_inputs(bag, inputs)
+    params = params.with_sample_period(dt)
+    sig = run(inputs, params)
+    if sig['stamp_ns'].size == 0:
+        raise BagError(f'{bag}: no insole sample comes after the first joint state')
+    summary = summarize(sig, params)
+    with atomic_dir(out) as tmp:
+        summary['messages_written'] = write_bag(tmp / 'bag', sig['stamp_ns'],
+                                                output_streams(sig, params), progress)
+        summary['figures'] = [p.name for p in figures(sig, tmp)]
+        summary['input_bag'] = str(bag)
+        (tmp / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+    return summary

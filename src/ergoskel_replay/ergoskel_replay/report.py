@@ -1,0 +1,113 @@
+"""What a replay says about a trial: summary numbers and figures like the seed's Figure 27."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+
+def summarize(sig: dict, params) -> dict:
+    """The summary.json of a replay (SI units, named in each key)."""
+    t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
+    err = sig['command_torque_nm'] - sig['joint_torque_nm']
+    bcf0, bcf1 = sig['bcf_n'], sig['bcf_assisted_n']
+    dt = float(np.median(np.diff(sig['stamp_ns']))) * 1e-9 if t.size > 1 else float('nan')
+    return {
+        'samples': int(t.size),
+        'duration_s': float(t[-1]) if t.size else 0.0,
+        'sample_rate_hz': 1.0 / dt,
+        'peak_required_torque_nm': float(np.max(sig['body_torque_nm'])),
+        'peak_spring_torque_nm': float(np.max(sig['spring_torque_nm'])),
+        'peak_command_torque_nm': float(np.max(sig['command_torque_nm'])),
+        'peak_measured_torque_nm': float(np.max(sig['joint_torque_nm'])),
+        'tracking_rmse_nm': float(np.sqrt(np.mean(err ** 2))),
+        'tracking_max_abs_error_nm': float(np.max(np.abs(err))),
+        'peak_current_a': float(np.max(np.abs(sig['current_a']))),
+        'peak_current_command_a': float(np.max(np.abs(sig['current_cmd_a']))),
+        'peak_voltage_v': float(np.max(np.abs(sig['voltage_v_motor']))),
+        'peak_motor_speed_rad_s': float(np.max(np.abs(sig['motor_speed_rad_s']))),
+        'peak_bcf_unassisted_n': float(np.max(bcf0)),
+        'peak_bcf_assisted_n': float(np.max(bcf1)),
+        'peak_bcf_reduction_percent': float(100.0 * (1.0 - np.max(bcf1) / np.max(bcf0))),
+        'mean_bcf_reduction_percent': float(100.0 * (1.0 - np.mean(bcf1) / np.mean(bcf0))),
+        'saturated_samples_per_sensor': [int(x) for x in np.sum(sig['saturated'], axis=0)],
+        'assist_percent': params.required_torque.assist_percent,
+        'current_limit_a': params.pid.current_limit_a,
+    }
+
+
+def human_summary(summary: dict) -> str:
+    s = summary
+    return '\n'.join([
+        f"{s['samples']} samples, {s['duration_s']:.2f} s at {s['sample_rate_hz']:.0f} Hz, "
+        f"assist {s['assist_percent']:.0f} %",
+        f"torque  required peak {s['peak_required_torque_nm']:6.1f} N.m, "
+        f"motor command peak {s['peak_command_torque_nm']:6.1f} N.m, "
+        f"delivered peak {s['peak_measured_torque_nm']:6.1f} N.m",
+        f"tracking error RMSE {s['tracking_rmse_nm']:.3f} N.m, "
+        f"max {s['tracking_max_abs_error_nm']:.3f} N.m",
+        f"motor   current peak {s['peak_current_a']:.2f} A (limit {s['current_limit_a']:.1f} A), "
+        f"voltage peak {s['peak_voltage_v']:.1f} V, "
+        f"speed peak {s['peak_motor_speed_rad_s']:.0f} rad/s",
+        f"BCF     peak {s['peak_bcf_unassisted_n']:.0f} N -> {s['peak_bcf_assisted_n']:.0f} N "
+        f"with the device ({s['peak_bcf_reduction_percent']:.1f} % less; "
+        f"{s['mean_bcf_reduction_percent']:.1f} % less on average)",
+    ])
+
+
+def figures(sig: dict, out_dir: Path) -> list[Path]:
+    """PNG figures: the seed's Figure 27 panels, and the estimation inputs."""
+    import matplotlib
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
+    paths = []
+
+    fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True, constrained_layout=True)
+    ax[0].plot(t, sig['body_torque_nm'], label='required, tau_1', lw=1)
+    ax[0].plot(t, sig['spring_torque_nm'], label='spring, tau_2', lw=1)
+    ax[0].plot(t, sig['command_torque_nm'], label='motor command, tau*', lw=1.5)
+    ax[0].plot(t, sig['joint_torque_nm'], '--', label='motor delivered', lw=1)
+    ax[0].set_ylabel('torque [N.m]')
+    ax[0].legend(loc='upper right', fontsize=8)
+    ax[1].plot(t, sig['command_torque_nm'] - sig['joint_torque_nm'], lw=1)
+    ax[1].set_ylabel('torque error [N.m]')
+    ax[2].plot(t, sig['current_a'], lw=1, label='armature')
+    ax[2].plot(t, sig['current_cmd_a'], '--', lw=1, label='command')
+    ax[2].set_ylabel('current [A]')
+    ax[2].legend(loc='upper right', fontsize=8)
+    ax[3].plot(t, sig['motor_speed_rad_s'], lw=1)
+    ax[3].set_ylabel('motor speed [rad/s]')
+    ax[3].set_xlabel('time [s]')
+    fig.suptitle('Torque, torque error, current and speed (cf. seed Figure 27)')
+    paths.append(out_dir / 'torque_current_speed.png')
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True, constrained_layout=True)
+    ax[0].plot(t, np.degrees(sig['torso_flexion_rad']), label='torso flexion', lw=1)
+    ax[0].plot(t, np.degrees(sig['hip_flexion_rad']), label='hip flexion', lw=1)
+    ax[0].set_ylabel('angle [deg]')
+    ax[0].legend(loc='upper right', fontsize=8)
+    ax[1].plot(t, sig['force_n'], lw=1)
+    ax[1].plot(t, sig['total_force_n'], 'k', lw=1.2)
+    ax[1].set_ylabel('insole force [N]')
+    ax[1].legend(['FFS 1', 'FFS 2', 'FFS 3', 'FFS 4', 'total + offset'], fontsize=8,
+                 loc='upper right')
+    ax[2].plot(t, 1000 * sig['cop_m'], lw=1, label='COP along sole')
+    ax[2].plot(t, 1000 * sig['hd_m'], lw=1, label='HD (predicted)')
+    ax[2].set_ylabel('[mm]')
+    ax[2].legend(loc='upper right', fontsize=8)
+    ax[3].plot(t, sig['bcf_n'], lw=1, label='unassisted')
+    ax[3].plot(t, sig['bcf_assisted_n'], lw=1, label='with device')
+    ax[3].set_ylabel('BCF [N]')
+    ax[3].set_xlabel('time [s]')
+    ax[3].legend(loc='upper right', fontsize=8)
+    fig.suptitle('Estimation inputs and back compressive force')
+    paths.append(out_dir / 'estimation.png')
+    fig.savefig(paths[-1], dpi=110)
+    plt.close(fig)
+    return paths

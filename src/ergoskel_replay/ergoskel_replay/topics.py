@@ -1,0 +1,188 @@
+"""The topic contract of a lift bag and of the graph's outputs: names, types, frames, fields.
+
+Frames (all right-handed, metres):
+
+* ``mocap`` and ``forceplate``: the lab; origin on the force-plate surface,
+  X to the subject's right, Y anterior, Z up (the seed's axes).
+* ``right_insole``: the sole of the right shoe; X forward from the heel edge.
+* ``l5s1``: at L5/S1 (the pelvis-marker mean), axes parallel to the lab's.
+* ``right_hip``: the device's right hip axis; X points right, so a positive
+  ``torque.x`` extends the hip (lifts the torso).
+
+Torques are per side of the device, positive extending. Angles are radians,
+0 upright, positive flexion.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from rosbags.typesys import Stores, get_typestore
+
+TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
+_T = TYPESTORE.types
+
+MARKERS = ('RSHO', 'RASI', 'RPSI', 'RKNE', 'RANK', 'RFIN', 'RTOE', 'RHEE')
+SENSOR_COUNT = 4
+JOINT_NAMES = ('hip_flexion', 'torso_flexion')
+
+POINT_STAMPED = 'geometry_msgs/msg/PointStamped'
+WRENCH_STAMPED = 'geometry_msgs/msg/WrenchStamped'
+VECTOR3_STAMPED = 'geometry_msgs/msg/Vector3Stamped'
+JOINT_STATE = 'sensor_msgs/msg/JointState'
+POINT_CLOUD2 = 'sensor_msgs/msg/PointCloud2'
+
+
+@dataclasses.dataclass(frozen=True)
+class Topic:
+    """One topic: its type, frame, and the message fields that carry signals."""
+
+    name: str
+    msgtype: str
+    frame: str
+    fields: dict  # signal name -> field path in the message
+    doc: str
+
+    def prototype(self):
+        """A message of this topic with every signal zero (the layout to encode into)."""
+        return _PROTOTYPES[self.msgtype](self)
+
+
+
+
+def _header(frame):
+    return _T['std_msgs/msg/Header'](_T['builtin_interfaces/msg/Time'](0, 0), frame)
+
+
+def _point(topic):
+    return _T[POINT_STAMPED](_header(topic.frame), _T['geometry_msgs/msg/Point'](0.0, 0.0, 0.0))
+
+
+def _vector(topic):
+    return _T[VECTOR3_STAMPED](_header(topic.frame),
+                               _T['geometry_msgs/msg/Vector3'](0.0, 0.0, 0.0))
+
+
+def _wrench(topic):
+    v3 = _T['geometry_msgs/msg/Vector3']
+    return _T[WRENCH_STAMPED](_header(topic.frame),
+                              _T['geometry_msgs/msg/Wrench'](v3(0.0, 0.0, 0.0), v3(0.0, 0.0, 0.0)))
+
+
+def _joint_state(topic):
+    names = topic.joints
+    z = np.zeros(len(names))
+    return _T[JOINT_STATE](_header(topic.frame), list(names), z.copy(), z.copy(),
+                           z.copy() if topic.has_effort else np.zeros(0))
+
+
+def _cloud(topic):
+    pf = _T['sensor_msgs/msg/PointField']
+    names = topic.point_fields
+    fields = [pf(n, 8 * k, pf.FLOAT64, 1) for k, n in enumerate(names)]
+    step = 8 * len(names)
+    return _T[POINT_CLOUD2](_header(topic.frame), 1, SENSOR_COUNT, fields, False, step,
+                            step * SENSOR_COUNT, np.zeros(step * SENSOR_COUNT, np.uint8), True)
+
+
+_PROTOTYPES = {POINT_STAMPED: _point, VECTOR3_STAMPED: _vector, WRENCH_STAMPED: _wrench,
+               JOINT_STATE: _joint_state, POINT_CLOUD2: _cloud}
+
+STAMP_FIELDS = ('header.stamp.sec', 'header.stamp.nanosec')
+
+
+@dataclasses.dataclass(frozen=True)
+class JointTopic(Topic):
+    joints: tuple = ()
+    has_effort: bool = False
+
+
+@dataclasses.dataclass(frozen=True)
+class CloudTopic(Topic):
+    point_fields: tuple = ()
+
+
+def _cloud_fields(names: tuple, per_point: tuple) -> dict:
+    """Signal ``<field><i>`` -> byte-array path of field ``<field>`` of point i."""
+    step = 8 * len(names)
+    return {f'{n}{i}': f'data[{i * step + 8 * names.index(n)}:f8]'
+            for i in range(SENSOR_COUNT) for n in per_point}
+
+
+def _xyz(prefix=''):
+    return {f'{prefix}{a}': f'point.{a}' for a in 'xyz'}
+
+
+# --- what a lab records and the exoskeleton senses -------------------------------------------
+
+MARKER_TOPICS = {m: Topic(f'/mocap/markers/{m}', POINT_STAMPED, 'mocap', _xyz(),
+                          f'Plug-in-Gait marker {m}, m') for m in MARKERS}
+FORCEPLATE_WRENCH = Topic(
+    '/forceplate/wrench', WRENCH_STAMPED, 'forceplate',
+    {**{f'f{a}': f'wrench.force.{a}' for a in 'xyz'},
+     **{f'm{a}': f'wrench.torque.{a}' for a in 'xyz'}},
+    'ground reaction on the right foot: force N, moment about the plate origin N.m')
+FORCEPLATE_COP = Topic('/forceplate/cop', POINT_STAMPED, 'forceplate', _xyz(),
+                       'centre of pressure on the plate surface, m')
+_V_FIELDS = ('x', 'y', 'z', 'voltage')
+INSOLE_VOLTAGE = CloudTopic(
+    '/insole/right/voltage', POINT_CLOUD2, 'right_insole',
+    {**_cloud_fields(_V_FIELDS, ('voltage',)), **_cloud_fields(_V_FIELDS, ('x',))},
+    'the four FlexiForce sensors: position (m) and amplifier output (V)', point_fields=_V_FIELDS)
+JOINT_STATES = JointTopic(
+    '/exo/joint_states', JOINT_STATE, 'right_hip',
+    {'hip_flexion_rad': 'position[0]', 'torso_flexion_rad': 'position[1]',
+     'hip_velocity_rad_s': 'velocity[0]', 'torso_velocity_rad_s': 'velocity[1]'},
+    'device encoders: hip flexion (thigh cuff to back plate) and torso flexion from vertical '
+    '(back-plate IMU), rad and rad/s', joints=JOINT_NAMES)
+
+INPUT_TOPICS = (*MARKER_TOPICS.values(), FORCEPLATE_WRENCH, FORCEPLATE_COP, INSOLE_VOLTAGE,
+                JOINT_STATES)
+REQUIRED_INPUTS = (INSOLE_VOLTAGE, JOINT_STATES)
+
+# --- what the graph computes ------------------------------------------------------------------
+
+_F_FIELDS = ('x', 'y', 'z', 'force', 'saturated')
+INSOLE_FORCES = CloudTopic(
+    '/insole/right/forces', POINT_CLOUD2, 'right_insole',
+    {**_cloud_fields(_F_FIELDS, ('force', 'saturated', 'x'))},
+    'calibrated sensor forces (N) and saturation flags (1 = saturated)', point_fields=_F_FIELDS)
+INSOLE_COP = Topic('/insole/right/cop', POINT_STAMPED, 'right_insole', {'cop_m': 'point.x'},
+                   'COP along the sole from the heel edge (Eq. 8), m; NaN when unloaded')
+INSOLE_LOAD = Topic('/insole/right/load', WRENCH_STAMPED, 'right_insole',
+                    {'total_force_n': 'wrench.force.z'},
+                    'vertical foot force: sensor sum plus offset, N')
+HD = Topic('/estimation/hd', POINT_STAMPED, 'l5s1', {'hd_m': 'point.y'},
+           'predicted load position ahead of L5/S1 (Eq. 9): point.y = HD, m')
+REQUIRED_TORQUE = Topic('/estimation/required_torque', WRENCH_STAMPED, 'right_hip',
+                        {'body_torque_nm': 'wrench.torque.x'},
+                        'tau_1, hip moment one side must supply to hold trunk and load, N.m')
+SPRING_TORQUE = Topic('/control/spring_torque', WRENCH_STAMPED, 'right_hip',
+                      {'spring_torque_nm': 'wrench.torque.x'}, 'tau_2, torsion spring, N.m')
+TORQUE_COMMAND = Topic('/control/torque_command', WRENCH_STAMPED, 'right_hip',
+                       {'command_torque_nm': 'wrench.torque.x'},
+                       'tau*, the motor torque setpoint, N.m')
+CURRENT_COMMAND = Topic('/control/current_command', VECTOR3_STAMPED, 'right_hip',
+                        {'current_cmd_a': 'vector.x', 'torque_error_nm': 'vector.y'},
+                        'PID output: vector.x = current command A, '
+                        'vector.y = torque error it acted on N.m')
+MOTOR_JOINT = JointTopic('/motor/joint_state', JOINT_STATE, 'right_hip',
+                         {'hip_flexion_rad': 'position[0]', 'hip_velocity_rad_s': 'velocity[0]',
+                          'joint_torque_nm': 'effort[0]'},
+                         'the hip joint as the motor drives it: flexion rad, rad/s, '
+                         'delivered torque N.m', joints=('right_hip',), has_effort=True)
+MOTOR_ELECTRICAL = Topic('/motor/electrical', VECTOR3_STAMPED, 'right_hip',
+                         {'current_a': 'vector.x', 'voltage_v': 'vector.y',
+                          'motor_speed_rad_s': 'vector.z'},
+                         'vector.x = armature current A, vector.y = terminal voltage V, '
+                         'vector.z = motor shaft speed rad/s')
+BCF = Topic('/estimation/bcf', WRENCH_STAMPED, 'l5s1', {'bcf_n': 'wrench.force.z'},
+            'back compressive force without the device (Eq. 1), N')
+BCF_ASSISTED = Topic('/estimation/bcf_assisted', WRENCH_STAMPED, 'l5s1',
+                     {'bcf_assisted_n': 'wrench.force.z'},
+                     'back compressive force with spring and motor, N')
+
+OUTPUT_TOPICS = (INSOLE_FORCES, INSOLE_COP, INSOLE_LOAD, HD, REQUIRED_TORQUE, SPRING_TORQUE,
+                 TORQUE_COMMAND, CURRENT_COMMAND, MOTOR_JOINT, MOTOR_ELECTRICAL, BCF,
+                 BCF_ASSISTED)

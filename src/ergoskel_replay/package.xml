@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>ergoskel_replay</name>
+  <version>0.1.0</version>
+  <description>The ergoskel graph without ROS: lift bags in, every signal, a summary and figures out; the lift generator.</description>
+  <maintainer email="dev@ergoskel.org">ergoskel developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>ergoskel_common</exec_depend>
+  <exec_depend>ergoskel_sensing</exec_depend>
+  <exec_depend>ergoskel_estimation</exec_depend>
+  <exec_depend>ergoskel_control</exec_depend>
+  <exec_depend>ergoskel_motor_sim</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

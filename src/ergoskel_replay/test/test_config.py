@@ -1,0 +1,38 @@
+from pathlib import Path
+
+import pytest
+
+from ergoskel_common.params import infos
+from ergoskel_replay.config import default_yaml
+from ergoskel_replay.graph import NODE_PARAMS, GraphParams
+
+CONFIG = Path(__file__).resolve().parents[2] / 'ergoskel_bringup' / 'config' / 'ergoskel.yaml'
+
+
+def test_shipped_parameter_file_is_the_declared_defaults():
+    assert CONFIG.read_text() == default_yaml(), 'regenerate with: ergoskel params > ' + str(CONFIG)
+    assert GraphParams.from_yaml(CONFIG) == GraphParams()
+
+
+def test_every_parameter_has_unit_and_doc():
+    for klass in NODE_PARAMS.values():
+        for i in infos(klass):
+            assert i.unit and i.doc, i.name
+            if isinstance(i.default, float):
+                assert i.low is not None and i.high is not None, f'{i.name} has no range'
+                assert i.low <= i.default <= i.high, i.name
+
+
+def test_yaml_overrides_reach_the_stage(tmp_path):
+    f = tmp_path / 'p.yaml'
+    f.write_text('required_torque:\n  ros__parameters:\n    assist_percent: 50\n')
+    p = GraphParams.from_yaml(f)
+    assert p.required_torque.assist_percent == 50.0
+    assert p.pid == GraphParams().pid
+
+
+def test_bag_rate_sets_the_sample_period():
+    p = GraphParams().with_sample_period(0.002)
+    assert p.pid.sample_period_s == p.motor.sample_period_s == 0.002
+    with pytest.raises(ValueError, match='antiwindup_tau_s'):
+        GraphParams().with_sample_period(0.005)

@@ -18,14 +18,14 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from ergoskel_common import contract as C
 from rosbags.typesys import Stores, get_typestore
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 _T = TYPESTORE.types
 
-MARKERS = ('RSHO', 'RASI', 'RPSI', 'RKNE', 'RANK', 'RFIN', 'RTOE', 'RHEE')
-SENSOR_COUNT = 4
-JOINT_NAMES = ('hip_flexion', 'torso_flexion')
+MARKERS = C.MARKERS
+SENSOR_COUNT = C.SENSOR_COUNT
 
 POINT_STAMPED = 'geometry_msgs/msg/PointStamped'
 WRENCH_STAMPED = 'geometry_msgs/msg/WrenchStamped'
@@ -116,26 +116,26 @@ def _xyz(prefix=''):
 
 # --- what a lab records and the exoskeleton senses -------------------------------------------
 
-MARKER_TOPICS = {m: Topic(f'/mocap/markers/{m}', POINT_STAMPED, 'mocap', _xyz(),
+MARKER_TOPICS = {m: Topic(C.MARKER_TOPIC.format(m), POINT_STAMPED, C.MOCAP_FRAME, _xyz(),
                           f'Plug-in-Gait marker {m}, m') for m in MARKERS}
 FORCEPLATE_WRENCH = Topic(
-    '/forceplate/wrench', WRENCH_STAMPED, 'forceplate',
+    C.FORCEPLATE_WRENCH, WRENCH_STAMPED, C.FORCEPLATE_FRAME,
     {**{f'f{a}': f'wrench.force.{a}' for a in 'xyz'},
      **{f'm{a}': f'wrench.torque.{a}' for a in 'xyz'}},
     'ground reaction on the right foot: force N, moment about the plate origin N.m')
-FORCEPLATE_COP = Topic('/forceplate/cop', POINT_STAMPED, 'forceplate', _xyz(),
+FORCEPLATE_COP = Topic(C.FORCEPLATE_COP, POINT_STAMPED, C.FORCEPLATE_FRAME, _xyz(),
                        'centre of pressure on the plate surface, m')
-_V_FIELDS = ('x', 'y', 'z', 'voltage')
+_V_FIELDS = C.VOLTAGE_POINT_FIELDS
 INSOLE_VOLTAGE = CloudTopic(
-    '/insole/right/voltage', POINT_CLOUD2, 'right_insole',
+    C.INSOLE_VOLTAGE, POINT_CLOUD2, C.INSOLE_FRAME,
     {**_cloud_fields(_V_FIELDS, ('voltage',)), **_cloud_fields(_V_FIELDS, ('x',))},
     'the four FlexiForce sensors: position (m) and amplifier output (V)', point_fields=_V_FIELDS)
 JOINT_STATES = JointTopic(
-    '/exo/joint_states', JOINT_STATE, 'right_hip',
+    C.JOINT_STATES, JOINT_STATE, C.HIP_FRAME,
     {'hip_flexion_rad': 'position[0]', 'torso_flexion_rad': 'position[1]',
      'hip_velocity_rad_s': 'velocity[0]', 'torso_velocity_rad_s': 'velocity[1]'},
     'device encoders: hip flexion (thigh cuff to back plate) and torso flexion from vertical '
-    '(back-plate IMU), rad and rad/s', joints=JOINT_NAMES)
+    '(back-plate IMU), rad and rad/s', joints=C.DEVICE_JOINTS)
 
 INPUT_TOPICS = (*MARKER_TOPICS.values(), FORCEPLATE_WRENCH, FORCEPLATE_COP, INSOLE_VOLTAGE,
                 JOINT_STATES)
@@ -143,43 +143,43 @@ REQUIRED_INPUTS = (INSOLE_VOLTAGE, JOINT_STATES)
 
 # --- what the graph computes ------------------------------------------------------------------
 
-_F_FIELDS = ('x', 'y', 'z', 'force', 'saturated')
+_F_FIELDS = C.FORCE_POINT_FIELDS
 INSOLE_FORCES = CloudTopic(
-    '/insole/right/forces', POINT_CLOUD2, 'right_insole',
+    C.INSOLE_FORCES, POINT_CLOUD2, C.INSOLE_FRAME,
     {**_cloud_fields(_F_FIELDS, ('force', 'saturated', 'x'))},
     'calibrated sensor forces (N) and saturation flags (1 = saturated)', point_fields=_F_FIELDS)
-INSOLE_COP = Topic('/insole/right/cop', POINT_STAMPED, 'right_insole', {'cop_m': 'point.x'},
+INSOLE_COP = Topic(C.INSOLE_COP, POINT_STAMPED, C.INSOLE_FRAME, {'cop_m': 'point.x'},
                    'COP along the sole from the heel edge (Eq. 8), m; NaN when unloaded')
-INSOLE_LOAD = Topic('/insole/right/load', WRENCH_STAMPED, 'right_insole',
+INSOLE_LOAD = Topic(C.INSOLE_LOAD, WRENCH_STAMPED, C.INSOLE_FRAME,
                     {'total_force_n': 'wrench.force.z'},
                     'vertical foot force: sensor sum plus offset, N')
-HD = Topic('/estimation/hd', POINT_STAMPED, 'l5s1', {'hd_m': 'point.y'},
+HD = Topic(C.HD, POINT_STAMPED, C.L5S1_FRAME, {'hd_m': 'point.y'},
            'predicted load position ahead of L5/S1 (Eq. 9): point.y = HD, m')
-REQUIRED_TORQUE = Topic('/estimation/required_torque', WRENCH_STAMPED, 'right_hip',
+REQUIRED_TORQUE = Topic(C.REQUIRED_TORQUE, WRENCH_STAMPED, C.HIP_FRAME,
                         {'body_torque_nm': 'wrench.torque.x'},
                         'tau_1, hip moment one side must supply to hold trunk and load, N.m')
-SPRING_TORQUE = Topic('/control/spring_torque', WRENCH_STAMPED, 'right_hip',
+SPRING_TORQUE = Topic(C.SPRING_TORQUE, WRENCH_STAMPED, C.HIP_FRAME,
                       {'spring_torque_nm': 'wrench.torque.x'}, 'tau_2, torsion spring, N.m')
-TORQUE_COMMAND = Topic('/control/torque_command', WRENCH_STAMPED, 'right_hip',
+TORQUE_COMMAND = Topic(C.TORQUE_COMMAND, WRENCH_STAMPED, C.HIP_FRAME,
                        {'command_torque_nm': 'wrench.torque.x'},
                        'tau*, the motor torque setpoint, N.m')
-CURRENT_COMMAND = Topic('/control/current_command', VECTOR3_STAMPED, 'right_hip',
+CURRENT_COMMAND = Topic(C.CURRENT_COMMAND, VECTOR3_STAMPED, C.HIP_FRAME,
                         {'current_cmd_a': 'vector.x', 'torque_error_nm': 'vector.y'},
                         'PID output: vector.x = current command A, '
                         'vector.y = torque error it acted on N.m')
-MOTOR_JOINT = JointTopic('/motor/joint_state', JOINT_STATE, 'right_hip',
+MOTOR_JOINT = JointTopic(C.MOTOR_JOINT, JOINT_STATE, C.HIP_FRAME,
                          {'hip_flexion_rad': 'position[0]', 'hip_velocity_rad_s': 'velocity[0]',
                           'joint_torque_nm': 'effort[0]'},
                          'the hip joint as the motor drives it: flexion rad, rad/s, '
-                         'delivered torque N.m', joints=('right_hip',), has_effort=True)
-MOTOR_ELECTRICAL = Topic('/motor/electrical', VECTOR3_STAMPED, 'right_hip',
+                         'delivered torque N.m', joints=(C.MOTOR_JOINT_NAME,), has_effort=True)
+MOTOR_ELECTRICAL = Topic(C.MOTOR_ELECTRICAL, VECTOR3_STAMPED, C.HIP_FRAME,
                          {'current_a': 'vector.x', 'voltage_v': 'vector.y',
                           'motor_speed_rad_s': 'vector.z'},
                          'vector.x = armature current A, vector.y = terminal voltage V, '
                          'vector.z = motor shaft speed rad/s')
-BCF = Topic('/estimation/bcf', WRENCH_STAMPED, 'l5s1', {'bcf_n': 'wrench.force.z'},
+BCF = Topic(C.BCF, WRENCH_STAMPED, C.L5S1_FRAME, {'bcf_n': 'wrench.force.z'},
             'back compressive force without the device (Eq. 1), N')
-BCF_ASSISTED = Topic('/estimation/bcf_assisted', WRENCH_STAMPED, 'l5s1',
+BCF_ASSISTED = Topic(C.BCF_ASSISTED, WRENCH_STAMPED, C.L5S1_FRAME,
                      {'bcf_assisted_n': 'wrench.force.z'},
                      'back compressive force with spring and motor, N')
 

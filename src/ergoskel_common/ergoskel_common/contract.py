@@ -1,0 +1,42 @@
+"""Topic names, frames and field layouts that the nodes, the replay and the bags share.
+
+The full table, with types and units, is in ``bags/README.md``. This module
+imports nothing from ROS so that the replay and the tests can use it anywhere.
+"""
+
+MARKERS = ('RSHO', 'RASI', 'RPSI', 'RKNE', 'RANK', 'RFIN', 'RTOE', 'RHEE')
+SENSOR_COUNT = 4
+DEVICE_JOINTS = ('hip_flexion', 'torso_flexion')  # names in /exo/joint_states
+MOTOR_JOINT_NAME = 'right_hip'
+
+# Frames (bags/README.md).
+MOCAP_FRAME = 'mocap'
+FORCEPLATE_FRAME = 'forceplate'
+INSOLE_FRAME = 'right_insole'
+HIP_FRAME = 'right_hip'
+L5S1_FRAME = 'l5s1'
+
+# PointCloud2 fields, all FLOAT64, one point per sensor.
+VOLTAGE_POINT_FIELDS = ('x', 'y', 'z', 'voltage')
+FORCE_POINT_FIELDS = ('x', 'y', 'z', 'force', 'saturated')
+
+# Inputs.
+MARKER_TOPIC = '/mocap/markers/{}'
+FORCEPLATE_WRENCH = '/forceplate/wrench'
+FORCEPLATE_COP = '/forceplate/cop'
+INSOLE_VOLTAGE = '/insole/right/voltage'
+JOINT_STATES = '/exo/joint_states'
+
+# Outputs.
+INSOLE_FORCES = '/insole/right/forces'
+INSOLE_COP = '/insole/right/cop'
+INSOLE_LOAD = '/insole/right/load'
+HD = '/estimation/hd'
+REQUIRED_TORQUE = '/estimation/required_torque'
+SPRING_TORQUE = '/control/spring_torque'
+TORQUE_COMMAND = '/control/torque_command'
+CURRENT_COMMAND = '/control/current_command'
+MOTOR_JOINT = '/motor/joint_state'
+MOTOR_ELECTRICAL = '/motor/electrical'
+BCF = '/estimation/bcf'
+BCF_ASSISTED = '/estimation/bcf_assisted'

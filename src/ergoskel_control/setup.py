@@ -16,5 +16,9 @@ setup(
     maintainer_email='dev@ergoskel.org',
     description='Control stage of ergoskel: the discrete PID torque controller.',
     license='Apache-2.0',
-    entry_points={'console_scripts': []},
+    entry_points={
+        'console_scripts': [
+            'pid = ergoskel_control.pid_node:main',
+        ],
+    },
 )

@@ -7,6 +7,9 @@
   <maintainer email="dev@ergoskel.org">ergoskel developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>ergoskel_common</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
 

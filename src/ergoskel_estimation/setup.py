@@ -16,5 +16,10 @@ setup(
     maintainer_email='dev@ergoskel.org',
     description='Estimation stage of ergoskel: marker kinematics, HD regression, required hip torque and back compressive force.',
     license='Apache-2.0',
-    entry_points={'console_scripts': []},
+    entry_points={
+        'console_scripts': [
+            'hd = ergoskel_estimation.hd_node:main',
+            'required_torque = ergoskel_estimation.required_torque_node:main',
+        ],
+    },
 )

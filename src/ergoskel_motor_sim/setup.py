@@ -16,5 +16,9 @@ setup(
     maintainer_email='dev@ergoskel.org',
     description='Motor stage of ergoskel: the geared DC motor strapped to the hip and its current drive, discretised exactly.',
     license='Apache-2.0',
-    entry_points={'console_scripts': []},
+    entry_points={
+        'console_scripts': [
+            'motor = ergoskel_motor_sim.motor_node:main',
+        ],
+    },
 )

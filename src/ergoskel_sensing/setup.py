@@ -16,5 +16,10 @@ setup(
     maintainer_email='dev@ergoskel.org',
     description='Insole stage of ergoskel: FlexiForce voltages to forces, and the centre of pressure.',
     license='Apache-2.0',
-    entry_points={'console_scripts': []},
+    entry_points={
+        'console_scripts': [
+            'insole = ergoskel_sensing.insole_node:main',
+            'cop = ergoskel_sensing.cop_node:main',
+        ],
+    },
 )

@@ -1,0 +1,65 @@
+"""The whole ergoskel graph: one process per stage, one parameter file; optionally play and record.
+
+    ros2 launch ergoskel_bringup ergoskel.launch.py
+    ros2 launch ergoskel_bringup ergoskel.launch.py bag:=bags/stoop_10kg record:=out/live
+    ros2 launch ergoskel_bringup ergoskel.launch.py params_file:=my.yaml
+
+With ``bag:=``, the nodes run on the bag's clock (``use_sim_time``) and the
+bag is played with ``--clock`` after ``play_delay`` seconds, so every node
+has subscribed before the first sample. With ``record:=``, the graph's
+outputs are recorded to that folder (MCAP).
+"""
+
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, ExecuteProcess
+from launch.conditions import IfCondition
+from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
+from launch_ros.actions import Node
+from launch_ros.substitutions import FindPackageShare
+
+NODES = (('ergoskel_sensing', 'insole'), ('ergoskel_sensing', 'cop'),
+         ('ergoskel_estimation', 'hd'), ('ergoskel_estimation', 'required_torque'),
+         ('ergoskel_control', 'pid'), ('ergoskel_motor_sim', 'motor'))
+OUTPUTS = ('/insole/right/forces', '/insole/right/cop', '/insole/right/load', '/estimation/hd',
+           '/estimation/required_torque', '/control/spring_torque', '/control/torque_command',
+           '/control/current_command', '/motor/joint_state', '/motor/electrical',
+           '/estimation/bcf', '/estimation/bcf_assisted')
+
+
+def _given(name):
+    return IfCondition(PythonExpression(["'", LaunchConfiguration(name), "' != ''"]))
+
+
+def generate_launch_description():
+    config = PathJoinSubstitution([FindPackageShare('ergoskel_bringup'), 'config'])
+    params_file = LaunchConfiguration('params_file')
+    use_sim_time = LaunchConfiguration('use_sim_time')
+    args = [
+        DeclareLaunchArgument('params_file',
+                              default_value=PathJoinSubstitution([config, 'ergoskel.yaml']),
+                              description='ROS 2 parameter file for every node'),
+        DeclareLaunchArgument('bag', default_value='', description='lift bag to play'),
+        DeclareLaunchArgument('record', default_value='',
+                              description='folder to record the outputs to (must not exist)'),
+        DeclareLaunchArgument('rate', default_value='1.0', description='bag play rate'),
+        DeclareLaunchArgument('play_delay', default_value='3.0',
+                              description='seconds between start and the first played sample'),
+        DeclareLaunchArgument(
+            'use_sim_time', description='run on the bag clock (default: when a bag is played)',
+            default_value=PythonExpression(["'true' if '", LaunchConfiguration('bag'),
+                                            "' else 'false'"])),
+    ]
+    nodes = [Node(package=pkg, executable=exe, name=exe, output='screen',
+                  parameters=[params_file, {'use_sim_time': use_sim_time}])
+             for pkg, exe in NODES]
+    record = ExecuteProcess(
+        cmd=['ros2', 'bag', 'record', '-s', 'mcap', '-o', LaunchConfiguration('record'),
+             '--topics', *OUTPUTS],
+        output='screen', condition=_given('record'))
+    play = ExecuteProcess(
+        cmd=['ros2', 'bag', 'play', LaunchConfiguration('bag'), '--clock',
+             '--rate', LaunchConfiguration('rate'), '--delay', LaunchConfiguration('play_delay'),
+             '--disable-keyboard-controls',
+             '--qos-profile-overrides-path', PathJoinSubstitution([config, 'play_qos.yaml'])],
+        output='screen', condition=_given('bag'))
+    return LaunchDescription([*args, *nodes, record, play])

@@ -1,0 +1,59 @@
+"""pid: the torque loop's controller, torque error in, current command out.
+
+    /control/torque_command (WrenchStamped) ─┬─> /control/current_command (Vector3Stamped:
+    /motor/joint_state (JointState, effort) ─┘     x current A, y torque error N.m)
+
+Sample k is computed once the motor has answered command k-1, so the loop
+runs in the replay's order whatever the topic timing (see ergoskel_common.sync).
+"""
+
+import rclpy
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from ergoskel_common import contract as C
+from ergoskel_common.ros_io import STREAM_QOS, stamp_ns, vector
+from ergoskel_common.ros_params import StageParameters
+from ergoskel_common.sync import LoopGate
+
+from .pid import Pid, PidParams
+
+
+class PidNode(Node):
+
+    def __init__(self):
+        super().__init__('pid')
+        self.pid = Pid()
+        self.params = StageParameters(self, PidParams, on_change=self.pid.set_params)
+        self.pid.set_params(self.params.config)
+        self.gate = LoopGate()
+        self.current_pub = self.create_publisher(Vector3Stamped, C.CURRENT_COMMAND, STREAM_QOS)
+        self.create_subscription(WrenchStamped, C.TORQUE_COMMAND, self.on_setpoint, STREAM_QOS)
+        self.create_subscription(JointState, C.MOTOR_JOINT, self.on_measured, STREAM_QOS)
+
+    def on_setpoint(self, msg):
+        self.act(self.gate.setpoint(stamp_ns(msg), msg.wrench.torque.x))
+
+    def on_measured(self, msg):
+        self.act(self.gate.measurement(stamp_ns(msg), msg.effort[0]))
+
+    def act(self, samples):
+        for t, setpoint_nm, measured_nm in samples:
+            measured_nm = 0.0 if measured_nm is None else measured_nm
+            current_a = self.pid.step(setpoint_nm, measured_nm)
+            self.current_pub.publish(vector(t, C.HIP_FRAME, x=current_a,
+                                            y=setpoint_nm - measured_nm))
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = PidNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

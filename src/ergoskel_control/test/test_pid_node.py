@@ -1,0 +1,56 @@
+"""The PID node under real rclpy: the closed-loop order, live gains, refused gains."""
+
+import pytest
+
+rclpy = pytest.importorskip(
+    'rclpy', reason='rclpy (ROS 2 Jazzy) is not installed here: node tests need the real rclpy')
+
+from geometry_msgs.msg import Vector3Stamped, WrenchStamped  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from ergoskel_common import contract as C  # noqa: E402
+from ergoskel_common.ros_io import joint_state, stamp_ns, wrench  # noqa: E402
+from ergoskel_common.ros_testing import Probe  # noqa: E402
+from ergoskel_control.pid import Pid  # noqa: E402
+from ergoskel_control.pid_node import PidNode  # noqa: E402
+
+
+@pytest.fixture
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+def measured(t, tau):
+    return joint_state(t, C.HIP_FRAME, ('right_hip',), [0.0], [0.0], [tau])
+
+
+def test_pid_node_waits_for_the_answer_to_its_last_command(ros):
+    node = PidNode()
+    probe = Probe(node, {C.CURRENT_COMMAND: Vector3Stamped},
+                  {C.TORQUE_COMMAND: WrenchStamped, C.MOTOR_JOINT: JointState})
+    try:
+        twin = Pid()
+        for t in (10, 11, 12):
+            probe.publish(C.TORQUE_COMMAND, wrench(t, C.HIP_FRAME, torque_x=20.0))
+        first = probe.wait_for(C.CURRENT_COMMAND, 1)
+        probe.spin_until(lambda: True)
+        assert len(first) == 1 and first[0].vector.x == twin.step(20.0, 0.0)
+        probe.publish(C.MOTOR_JOINT, measured(10, 13.0))
+        out = probe.wait_for(C.CURRENT_COMMAND, 2)
+        assert stamp_ns(out[1]) == 11 and out[1].vector.x == twin.step(20.0, 13.0)
+        assert out[1].vector.y == 7.0
+
+        refused = node.set_parameters([Parameter('kp', value=-0.5)])
+        assert not refused[0].successful
+        ro = node.set_parameters([Parameter('sample_period_s', value=0.002)])
+        assert not ro[0].successful
+        assert node.set_parameters([Parameter('ki', value=10.0)])[0].successful
+        twin.set_params({'ki': 10.0})
+        probe.publish(C.MOTOR_JOINT, measured(11, 18.0))
+        out = probe.wait_for(C.CURRENT_COMMAND, 3)
+        assert stamp_ns(out[2]) == 12 and out[2].vector.x == twin.step(20.0, 18.0)
+    finally:
+        probe.close()

@@ -1,0 +1,58 @@
+"""hd: the load's horizontal distance from L5/S1, from insole force, COP and torso angle (Eq. 9).
+
+    /insole/right/load (WrenchStamped) ─┐
+    /insole/right/cop (PointStamped)  ──┼─> /estimation/hd (PointStamped, point.y)
+    /exo/joint_states (JointState)  ────┘   torso angle held from the latest state
+"""
+
+import rclpy
+from geometry_msgs.msg import PointStamped, WrenchStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from ergoskel_common import contract as C
+from ergoskel_common.ros_io import STREAM_QOS, joint_values, point, stamp_ns
+from ergoskel_common.ros_params import StageParameters
+from ergoskel_common.sync import Joiner
+
+from .hd import HdParams, hd_m
+
+
+class HdNode(Node):
+
+    def __init__(self):
+        super().__init__('hd')
+        self.params = StageParameters(self, HdParams)
+        self.joiner = Joiner(exact=('load', 'cop'), hold=('torso',))
+        self.hd_pub = self.create_publisher(PointStamped, C.HD, STREAM_QOS)
+        self.create_subscription(WrenchStamped, C.INSOLE_LOAD, self.on_load, STREAM_QOS)
+        self.create_subscription(PointStamped, C.INSOLE_COP, self.on_cop, STREAM_QOS)
+        self.create_subscription(JointState, C.JOINT_STATES, self.on_joints, STREAM_QOS)
+
+    def on_load(self, msg):
+        self.publish(self.joiner.add('load', stamp_ns(msg), msg.wrench.force.z))
+
+    def on_cop(self, msg):
+        self.publish(self.joiner.add('cop', stamp_ns(msg), msg.point.x))
+
+    def on_joints(self, msg):
+        (_, torso), _ = joint_values(msg, C.DEVICE_JOINTS)
+        self.publish(self.joiner.add('torso', stamp_ns(msg), torso))
+
+    def publish(self, samples):
+        for t, s in samples:
+            hd = hd_m(s['load'], s['cop'], s['torso'], self.params.config)
+            self.hd_pub.publish(point(t, C.L5S1_FRAME, y=hd))
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = HdNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,92 @@
+"""The HD and required-torque nodes under real rclpy: joins by stamp, numbers of the stages."""
+
+import math
+
+import pytest
+
+rclpy = pytest.importorskip(
+    'rclpy', reason='rclpy (ROS 2 Jazzy) is not installed here: node tests need the real rclpy')
+
+from geometry_msgs.msg import PointStamped, WrenchStamped  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState  # noqa: E402
+
+from ergoskel_common import contract as C  # noqa: E402
+from ergoskel_common.ros_io import joint_state, point, stamp_ns, wrench  # noqa: E402
+from ergoskel_common.ros_testing import Probe  # noqa: E402
+from ergoskel_estimation import required_torque as rt  # noqa: E402
+from ergoskel_estimation.bcf import bcf_n  # noqa: E402
+from ergoskel_estimation.hd import HdParams, hd_m  # noqa: E402
+from ergoskel_estimation.hd_node import HdNode  # noqa: E402
+from ergoskel_estimation.required_torque_node import RequiredTorqueNode  # noqa: E402
+
+
+@pytest.fixture
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+def joints(t, hip, torso):
+    return joint_state(t, C.HIP_FRAME, C.DEVICE_JOINTS, [hip, torso], [0.0, 0.0])
+
+
+def test_hd_node_joins_by_stamp_and_holds_the_angle(ros):
+    probe = Probe(HdNode(), {C.HD: PointStamped},
+                  {C.INSOLE_LOAD: WrenchStamped, C.INSOLE_COP: PointStamped,
+                   C.JOINT_STATES: JointState})
+    try:
+        probe.publish(C.JOINT_STATES, joints(100, 0.9, 0.7))
+        probe.publish(C.INSOLE_COP, point(100, C.INSOLE_FRAME, x=0.11))  # cop before load
+        probe.publish(C.INSOLE_LOAD, wrench(100, C.INSOLE_FRAME, force_z=420.0))
+        probe.publish(C.INSOLE_LOAD, wrench(101, C.INSOLE_FRAME, force_z=430.0))
+        probe.publish(C.INSOLE_COP, point(101, C.INSOLE_FRAME, x=0.12))
+        probe.publish(C.JOINT_STATES, joints(102, 0.0, 0.0))  # releases 101 with torso 0.7
+        out = probe.wait_for(C.HD, 2)
+        assert [stamp_ns(m) for m in out] == [100, 101]
+        assert out[0].point.y == hd_m(420.0, 0.11, 0.7, HdParams())
+        assert out[1].point.y == hd_m(430.0, 0.12, 0.7, HdParams())
+    finally:
+        probe.close()
+
+
+def test_required_torque_node(ros):
+    node = RequiredTorqueNode()
+    outs = {t: WrenchStamped for t in (C.REQUIRED_TORQUE, C.SPRING_TORQUE, C.TORQUE_COMMAND,
+                                       C.BCF, C.BCF_ASSISTED)}
+    probe = Probe(node, outs, {C.HD: PointStamped, C.JOINT_STATES: JointState,
+                               C.MOTOR_JOINT: JointState})
+    try:
+        p = rt.TorqueParams()
+        hip, torso, hd = 1.1, math.radians(60), 0.35
+        probe.publish(C.JOINT_STATES, joints(5, hip, torso))
+        probe.publish(C.HD, point(5, C.L5S1_FRAME, y=hd))
+        cmd = probe.wait_for(C.TORQUE_COMMAND, 1)[0]
+        body = rt.body_torque_nm(torso, hd, p)
+        spring = rt.spring_torque_nm(hip, p)
+        assert probe.wait_for(C.REQUIRED_TORQUE, 1)[0].wrench.torque.x == body
+        assert probe.wait_for(C.SPRING_TORQUE, 1)[0].wrench.torque.x == spring
+        assert cmd.wrench.torque.x == rt.command_torque_nm(body, spring, torso, p)
+        args = (torso, hd, p.body_mass_kg, p.height_m, p.load_mass_kg)
+        assert probe.wait_for(C.BCF, 1)[0].wrench.force.z == bcf_n(*args)
+        probe.publish(C.MOTOR_JOINT, joint_state(5, C.HIP_FRAME, ('right_hip',), [hip], [0.0],
+                                                 [40.0]))
+        relieved = probe.wait_for(C.BCF_ASSISTED, 1)[0].wrench.force.z
+        assert relieved == bcf_n(*args, 2.0 * (spring + 40.0))
+
+        # 50 % assist from the next sample on; an inconsistent engagement is refused.
+        assert node.set_parameters([Parameter('assist_percent', value=50.0)])[0].successful
+        probe.publish(C.HD, point(6, C.L5S1_FRAME, y=hd))
+        probe.publish(C.JOINT_STATES, joints(6, hip, torso))
+        half = probe.wait_for(C.TORQUE_COMMAND, 2)[1].wrench.torque.x
+        assert half == pytest.approx(0.5 * cmd.wrench.torque.x)
+        res = node.set_parameters([Parameter('engage_full_rad', value=0.05)])
+        assert not res[0].successful and 'must exceed engage_start_rad' in res[0].reason
+        assert node.get_parameter('engage_full_rad').value == p.engage_full_rad
+        desc = node.describe_parameter('assist_percent')
+        assert (desc.floating_point_range[0].from_value,
+                desc.floating_point_range[0].to_value) == (0.0, 100.0)
+        assert '[%]' in desc.description
+    finally:
+        probe.close()

@@ -1,0 +1,49 @@
+"""insole: FlexiForce voltages to calibrated sensor forces and the foot's total force.
+
+    /insole/right/voltage (PointCloud2) -> /insole/right/forces (PointCloud2)
+                                        -> /insole/right/load   (WrenchStamped)
+"""
+
+import numpy as np
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import PointCloud2
+
+from ergoskel_common import contract as C
+from ergoskel_common.ros_io import STREAM_QOS, cloud, cloud_columns, stamp_ns, wrench
+from ergoskel_common.ros_params import StageParameters
+
+from .insole import InsoleParams, sensor_forces, total_force
+
+
+class InsoleNode(Node):
+
+    def __init__(self):
+        super().__init__('insole')
+        self.params = StageParameters(self, InsoleParams)
+        self.forces_pub = self.create_publisher(PointCloud2, C.INSOLE_FORCES, STREAM_QOS)
+        self.load_pub = self.create_publisher(WrenchStamped, C.INSOLE_LOAD, STREAM_QOS)
+        self.create_subscription(PointCloud2, C.INSOLE_VOLTAGE, self.on_voltage, STREAM_QOS)
+
+    def on_voltage(self, msg):
+        p = self.params.config
+        t = stamp_ns(msg)
+        xyzv = cloud_columns(msg, C.VOLTAGE_POINT_FIELDS)
+        force, saturated = sensor_forces(xyzv[:, 3], p)
+        rows = np.column_stack([xyzv[:, :3], force, saturated])
+        self.forces_pub.publish(cloud(t, C.INSOLE_FRAME, C.FORCE_POINT_FIELDS, rows))
+        self.load_pub.publish(wrench(t, C.INSOLE_FRAME, force_z=total_force(force, p)))
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = InsoleNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

@@ -6,13 +6,17 @@
 
 With ``bag:=``, the nodes run on the bag's clock (``use_sim_time``) and the
 bag is played with ``--clock`` after ``play_delay`` seconds, so every node
-has subscribed before the first sample. With ``record:=``, the graph's
-outputs are recorded to that folder (MCAP).
+has subscribed before the first sample, and the launch ends ``drain_s``
+seconds after the bag has played. With ``record:=``, the graph's outputs are
+recorded to that folder (MCAP).
 """
 
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, ExecuteProcess
+from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess,
+                            RegisterEventHandler, TimerAction)
 from launch.conditions import IfCondition
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
@@ -44,6 +48,8 @@ def generate_launch_description():
         DeclareLaunchArgument('rate', default_value='1.0', description='bag play rate'),
         DeclareLaunchArgument('play_delay', default_value='3.0',
                               description='seconds between start and the first played sample'),
+        DeclareLaunchArgument('drain_s', default_value='3.0',
+                              description='seconds to keep running after the bag has played'),
         DeclareLaunchArgument(
             'use_sim_time', description='run on the bag clock (default: when a bag is played)',
             default_value=PythonExpression(["'true' if '", LaunchConfiguration('bag'),
@@ -54,6 +60,7 @@ def generate_launch_description():
              for pkg, exe in NODES]
     record = ExecuteProcess(
         cmd=['ros2', 'bag', 'record', '-s', 'mcap', '-o', LaunchConfiguration('record'),
+             '--qos-profile-overrides-path', PathJoinSubstitution([config, 'record_qos.yaml']),
              '--topics', *OUTPUTS],
         output='screen', condition=_given('record'))
     play = ExecuteProcess(
@@ -62,4 +69,8 @@ def generate_launch_description():
              '--disable-keyboard-controls',
              '--qos-profile-overrides-path', PathJoinSubstitution([config, 'play_qos.yaml'])],
         output='screen', condition=_given('bag'))
-    return LaunchDescription([*args, *nodes, record, play])
+    # A played bag is a finite job: once it has played, let the graph drain, then stop.
+    done = RegisterEventHandler(OnProcessExit(target_action=play, on_exit=[TimerAction(
+        period=LaunchConfiguration('drain_s'),
+        actions=[EmitEvent(event=Shutdown(reason='bag played'))])]))
+    return LaunchDescription([*args, *nodes, record, play, done])

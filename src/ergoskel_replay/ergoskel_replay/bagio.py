@@ -22,7 +22,7 @@ import numpy as np
 from rosbags.rosbag2 import Reader, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 
-from .codec import FixedLayout, LayoutMismatch
+from .codec import FixedLayout, LayoutMismatch, get_field
 from .topics import STAMP_FIELDS, TYPESTORE, Topic
 
 Progress = Callable[[str, float], None]
@@ -50,8 +50,8 @@ def stamps_ns(cols: dict) -> np.ndarray:
 
 def _decode_each(msgtype: str, raws: list, paths: Sequence[str]) -> dict:
     """Message-by-message fallback for a topic whose layout varies (slow, rare)."""
-    rows = [FixedLayout.from_raw(TYPESTORE, msgtype, raw, paths).decode([raw]) for raw in raws]
-    return {p: np.concatenate([r[p] for r in rows]) for p in paths}
+    msgs = [TYPESTORE.deserialize_cdr(raw, msgtype) for raw in raws]
+    return {p: np.array([get_field(m, p) for m in msgs], dtype=float) for p in paths}
 
 
 def read_topics(path: str | Path, topics: Sequence[Topic], progress: Progress | None = None

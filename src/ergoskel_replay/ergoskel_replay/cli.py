@@ -43,6 +43,17 @@ def _synth(args) -> int:
     return 0
 
 
+def _compare(args) -> int:
+    from .compare import compare, format_table
+
+    diffs = compare(args.recording, args.reference)
+    print(format_table(diffs))
+    bad = [d for d in diffs if d.missing or d.max_abs_diff > args.tolerance]
+    print(f'{"agree" if not bad else "DIFFER"}: tolerance {args.tolerance:g} '
+          f'in the units of each signal')
+    return 1 if bad else 0
+
+
 def _params(args) -> int:
     from .config import default_yaml
 
@@ -72,6 +83,14 @@ def main(argv=None) -> int:
     p.add_argument('--rate-hz', type=float, default=1000.0)
     p.add_argument('--seed', type=int, default=0)
     p.set_defaults(func=_synth)
+
+    p = sub.add_parser('compare', help='compare a recording of the graph with a replay output bag')
+    p.add_argument('recording', help='bag recorded from the live graph (ros2 bag record)')
+    p.add_argument('reference', help='output bag of ergoskel replay on the same input')
+    p.add_argument('--tolerance', type=float, default=1e-9,
+                   help='largest difference accepted; the graph computes in float64 like the '
+                        'replay, so any difference is an ordering bug (default 1e-9)')
+    p.set_defaults(func=_compare)
 
     p = sub.add_parser('params', help='print every parameter with its default, unit and range')
     p.set_defaults(func=_params)

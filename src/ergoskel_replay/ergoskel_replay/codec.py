@@ -61,6 +61,17 @@ def _field_format(msg, path: str) -> str:
     raise ValueError(f'{path}: only float64 fields, stamps and byte-array numbers are supported')
 
 
+def get_field(msg, path: str) -> float:
+    """The number at ``path`` of a deserialized message (the slow, general way)."""
+    obj, leaf, index, fmt = _resolve(msg, path)
+    value = getattr(obj, leaf)
+    if fmt:
+        start = int(index)
+        raw = bytes(value[start:start + _FORMATS[fmt][1]])
+        return struct.unpack(_FORMATS[fmt][0], raw)[0]
+    return value[int(index)] if index is not None else value
+
+
 def _set(msg, path: str, value) -> None:
     obj, leaf, index, fmt = _resolve(msg, path)
     if fmt:
@@ -111,12 +122,21 @@ class FixedLayout:
         return int(self.proto.size)
 
     def decode(self, raws: Sequence[bytes]) -> dict[str, np.ndarray]:
-        """Columns of every field for all ``raws``; raises :class:`LayoutMismatch`."""
+        """Columns of every field for all ``raws``; raises :class:`LayoutMismatch`.
+
+        Messages may carry up to 7 bytes of zero padding after the prototype's
+        length: middlewares pad CDR to a word boundary, rosbags does not.
+        """
         n = len(raws)
+        length = len(raws[0]) if n else self.size
         blob = b''.join(raws)
-        if len(blob) != n * self.size or any(len(r) != self.size for r in raws):
+        if (len(blob) != n * length or any(len(r) != length for r in raws)
+                or not self.size <= length < self.size + 8):
             raise LayoutMismatch(f'{self.msgtype}: messages differ in length')
-        rows = np.frombuffer(blob, np.uint8).reshape(n, self.size)
+        rows = np.frombuffer(blob, np.uint8).reshape(n, length)
+        if length > self.size and rows[:, self.size:].any():
+            raise LayoutMismatch(f'{self.msgtype}: messages run past the prototype')
+        rows = rows[:, :self.size]
         if n and not np.array_equal(rows[:, self._fixed],
                                     np.broadcast_to(self.proto[self._fixed],
                                                     (n, int(self._fixed.sum())))):

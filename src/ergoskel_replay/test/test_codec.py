@@ -46,3 +46,13 @@ def test_other_layout_is_detected():
     other.header.frame_id = 'pelvis'
     with pytest.raises(LayoutMismatch):
         layout.decode([T.TYPESTORE.serialize_cdr(other, T.POINT_STAMPED).tobytes()])
+
+
+def test_middleware_word_padding_is_accepted():
+    layout = FixedLayout(T.TYPESTORE, T.INSOLE_FORCES.prototype(), T.STAMP_FIELDS)
+    raw = T.TYPESTORE.serialize_cdr(T.INSOLE_FORCES.prototype(), T.POINT_CLOUD2).tobytes()
+    assert len(raw) % 4 != 0  # rosbags leaves it unpadded; rmw pads to a word
+    padded = raw + b'\x00' * (4 - len(raw) % 4)
+    assert layout.decode([padded, padded])['header.stamp.sec'].tolist() == [0, 0]
+    with pytest.raises(LayoutMismatch):
+        layout.decode([raw + b'\x01'])

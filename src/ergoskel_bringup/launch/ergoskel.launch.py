@@ -69,8 +69,13 @@ def generate_launch_description():
              '--disable-keyboard-controls',
              '--qos-profile-overrides-path', PathJoinSubstitution([config, 'play_qos.yaml'])],
         output='screen', condition=_given('bag'))
-    # A played bag is a finite job: once it has played, let the graph drain, then stop.
-    done = RegisterEventHandler(OnProcessExit(target_action=play, on_exit=[TimerAction(
-        period=LaunchConfiguration('drain_s'),
-        actions=[EmitEvent(event=Shutdown(reason='bag played'))])]))
+    # A played bag is a finite job: once it has played, let the graph drain, then stop
+    # (unless the launch is already stopping, which is why the player exited).
+    def after_play(event, context):
+        if context.is_shutdown:
+            return []
+        return [TimerAction(period=LaunchConfiguration('drain_s'),
+                            actions=[EmitEvent(event=Shutdown(reason='bag played'))])]
+
+    done = RegisterEventHandler(OnProcessExit(target_action=play, on_exit=after_play))
     return LaunchDescription([*args, *nodes, record, play, done])

@@ -1,0 +1,109 @@
+"""What the launch tests share: the launched graph on a bag, and a node that collects its outputs.
+
+Not a test file itself (no ``test_`` prefix): imported by the launch tests.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import IncludeLaunchDescription
+from launch.launch_description_sources import PythonLaunchDescriptionSource
+from launch_testing.actions import ReadyToTest
+from rclpy.parameter import Parameter, parameter_value_to_python
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.parameter_client import AsyncParameterClient
+
+from ergoskel_common.ros_io import STREAM_QOS, stamp_ns
+from ergoskel_replay import topics as T
+from ergoskel_replay.codec import get_field
+
+RATE = 0.25  # play rate: the one-process-per-node graph cannot hold 1 kHz yet
+PLAY_DELAY_S = 6.0
+
+
+def bag_path() -> Path:
+    """The bundled stoop bag (or ERGOSKEL_TEST_BAG)."""
+    if 'ERGOSKEL_TEST_BAG' in os.environ:
+        return Path(os.environ['ERGOSKEL_TEST_BAG'])
+    return Path(__file__).resolve().parents[3] / 'bags' / 'stoop_10kg'
+
+
+def launch_graph(bag: Path) -> LaunchDescription:
+    """The shipped launch file with a bag to play, and ReadyToTest."""
+    launch_file = os.path.join(get_package_share_directory('ergoskel_bringup'), 'launch',
+                               'ergoskel.launch.py')
+    return LaunchDescription([
+        IncludeLaunchDescription(PythonLaunchDescriptionSource(launch_file), launch_arguments={
+            'bag': str(bag), 'rate': str(RATE), 'play_delay': str(PLAY_DELAY_S),
+            'drain_s': '600'}.items()),
+        ReadyToTest(),
+    ])
+
+
+class Collector:
+    """Subscribes to every output topic and keeps (stamp, signals) per message."""
+
+    def __init__(self, topics=T.OUTPUT_TOPICS):
+        # A context of its own: the launch service in this process has rclpy's default one.
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node('ergoskel_test_collector', context=self.context)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.rows = {t.name: [] for t in topics}
+        self._types = {t.name: _msg_class(t.msgtype) for t in topics}
+        for t in topics:
+            self.node.create_subscription(self._types[t.name], t.name,
+                                          lambda m, t=t: self._keep(t, m), STREAM_QOS)
+
+    def _keep(self, topic, msg):
+        self.rows[topic.name].append(
+            (stamp_ns(msg), {s: get_field(msg, p) for s, p in topic.fields.items()}))
+
+    def spin_until(self, done, timeout_s: float) -> bool:
+        end = time.monotonic() + timeout_s
+        while time.monotonic() < end:
+            if done():
+                return True
+            self.executor.spin_once(timeout_sec=0.05)
+        return done()
+
+    def columns(self, topic: str) -> dict:
+        rows = self.rows[topic]
+        out = {'stamp_ns': np.array([t for t, _ in rows], dtype=np.int64)}
+        for sig in (rows[0][1] if rows else {}):
+            out[sig] = np.array([r[sig] for _, r in rows], dtype=float)
+        return out
+
+    def set_parameters(self, node_name: str, **values):
+        """Set parameters of a graph node; returns the SetParametersResult list."""
+        client = AsyncParameterClient(self.node, node_name)
+        assert client.wait_for_services(timeout_sec=10.0), f'no parameter services on {node_name}'
+        future = client.set_parameters([Parameter(k, value=v) for k, v in values.items()])
+        self.executor.spin_until_future_complete(future, timeout_sec=10.0)
+        return future.result().results
+
+    def get_parameter(self, node_name: str, name: str):
+        client = AsyncParameterClient(self.node, node_name)
+        assert client.wait_for_services(timeout_sec=10.0)
+        future = client.get_parameters([name])
+        self.executor.spin_until_future_complete(future, timeout_sec=10.0)
+        return parameter_value_to_python(future.result().values[0])
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def _msg_class(msgtype: str):
+    pkg, _, name = msgtype.split('/')
+    module = __import__(f'{pkg}.msg', fromlist=[name])
+    return getattr(module, name)

@@ -55,9 +55,9 @@ def _compare(args) -> int:
 
 
 def _params(args) -> int:
-    from .config import default_yaml
+    from .config import default_markdown, default_yaml
 
-    print(default_yaml(), end='')
+    print(default_markdown() if args.markdown else default_yaml(), end='')
     return 0
 
 
@@ -93,6 +93,7 @@ def main(argv=None) -> int:
     p.set_defaults(func=_compare)
 
     p = sub.add_parser('params', help='print every parameter with its default, unit and range')
+    p.add_argument('--markdown', action='store_true', help='as Markdown tables, not YAML')
     p.set_defaults(func=_params)
 
     args = ap.parse_args(argv)

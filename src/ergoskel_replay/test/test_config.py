@@ -36,3 +36,11 @@ def test_bag_rate_sets_the_sample_period():
     assert p.pid.sample_period_s == p.motor.sample_period_s == 0.002
     with pytest.raises(ValueError, match='antiwindup_tau_s'):
         GraphParams().with_sample_period(0.005)
+
+
+def test_readme_parameter_tables_are_current():
+    from ergoskel_replay.config import default_markdown
+    readme = (CONFIG.parents[3] / 'README.md').read_text()
+    begin = readme.index('<!-- params:begin')
+    table = readme[readme.index('\n', begin) + 1:readme.index('<!-- params:end -->')]
+    assert table == default_markdown(), 'regenerate with: ergoskel params --markdown'

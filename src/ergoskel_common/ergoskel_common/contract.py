@@ -27,6 +27,12 @@ FORCEPLATE_COP = '/forceplate/cop'
 INSOLE_VOLTAGE = '/insole/right/voltage'
 JOINT_STATES = '/exo/joint_states'
 
+# Safety inputs: the user's emergency stop (std_msgs/Bool, true = stop) and re-arm
+# (std_srvs/Trigger service).
+ESTOP = '/safety/estop'
+REARM_SERVICE = '/safety/rearm'
+SAFETY_STATUS_NAME = 'ergoskel/safety'  # DiagnosticStatus.name on /diagnostics
+
 # Outputs.
 INSOLE_FORCES = '/insole/right/forces'
 INSOLE_COP = '/insole/right/cop'
@@ -36,6 +42,8 @@ REQUIRED_TORQUE = '/estimation/required_torque'
 SPRING_TORQUE = '/control/spring_torque'
 TORQUE_COMMAND = '/control/torque_command'
 CURRENT_COMMAND = '/control/current_command'
+SAFETY_COMMAND = '/safety/motor_command'
+DIAGNOSTICS = '/diagnostics'
 MOTOR_JOINT = '/motor/joint_state'
 MOTOR_ELECTRICAL = '/motor/electrical'
 BCF = '/estimation/bcf'

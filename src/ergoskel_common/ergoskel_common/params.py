@@ -158,7 +158,10 @@ def load_yaml(path: str | Path) -> dict[str, dict[str, Any]]:
     except OSError as exc:
         raise ParamError(f'{path}: cannot read parameter file ({exc.strerror})') from exc
     except yaml.YAMLError as exc:
-        raise ParamError(f'{path}: not valid YAML ({exc})') from exc
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+        why = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
+        raise ParamError(f'{path}: not valid YAML{where}: {why}') from exc
     if doc is None:
         return {}
     if not isinstance(doc, dict):

@@ -76,7 +76,9 @@ def read_topics(path: str | Path, topics: Sequence[Topic], progress: Progress | 
                     conns[c.topic] = c
             missing = sorted(set(want) - set(conns))
             if missing:
-                raise BagError(f'{bag}: missing topic(s) {", ".join(missing)}')
+                has = sorted({c.topic for c in reader.connections}) or ['no topics']
+                raise BagError(f'{bag}: missing topic(s) {", ".join(missing)} '
+                               f'(it has {", ".join(has)})')
             total = sum(c.msgcount for c in conns.values()) or 1
             step = max(total // 20, 1)
             for k, (c, _, data) in enumerate(reader.messages(connections=list(conns.values()))):
@@ -128,37 +130,61 @@ def atomic_dir(final: Path) -> Iterator[Path]:
         raise
 
 
-def write_bag(path: Path, stamps: np.ndarray, streams: Sequence[tuple[Topic, dict]],
+def write_bag(path: Path, stamps: np.ndarray,
+              streams: Sequence[tuple[Topic, dict, np.ndarray | None]],
+              extras: Sequence[tuple[str, str, int, object]] = (),
               progress: Progress | None = None) -> int:
-    """Write one message per sample on each topic; returns the message count.
+    """Write the streams, a message per tick each, and the extra messages; returns the count.
 
-    ``streams`` pairs a topic with its signal columns (signal name -> array of
-    ``len(stamps)``); every message is stamped with its sample's time, which
-    is also its log time.
+    ``streams`` are (topic, signal columns of ``len(stamps)``, tick mask or
+    None for every tick); every message is stamped with its tick's time,
+    which is also its log time. ``extras`` are (topic, type, log time, message)
+    for sparse topics such as /diagnostics, written in time order among them.
     """
     n = len(stamps)
     sec = stamps // 1_000_000_000
     nsec = stamps % 1_000_000_000
     encoded = []
-    for topic, signals in streams:
+    for topic, signals, mask in streams:
         layout = FixedLayout(TYPESTORE, topic.prototype(), (*STAMP_FIELDS,
                                                             *topic.fields.values()))
         cols = {'header.stamp.sec': sec, 'header.stamp.nanosec': nsec}
         cols.update({topic.fields[s]: np.asarray(v, dtype=float) for s, v in signals.items()})
-        encoded.append((topic, layout.encode(cols)))
+        encoded.append((topic, layout.encode(cols), mask))
+    extras = sorted(extras, key=lambda e: e[2])
     writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
     writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+    count = 0
     with writer:
-        pairs = [(writer.add_connection(t.name, t.msgtype, typestore=TYPESTORE), rows)
-                 for t, rows in encoded]
+        always = [(writer.add_connection(t.name, t.msgtype, typestore=TYPESTORE), rows)
+                  for t, rows, mask in encoded if mask is None]
+        masked = [(writer.add_connection(t.name, t.msgtype, typestore=TYPESTORE), rows, mask)
+                  for t, rows, mask in encoded if mask is not None]
+        sparse = {}
+        for name, msgtype, _, _ in extras:
+            if name not in sparse:
+                sparse[name] = writer.add_connection(name, msgtype, typestore=TYPESTORE)
+        pending = [(t, sparse[name], TYPESTORE.serialize_cdr(msg, msgtype))
+                   for name, msgtype, t, msg in extras]
         write = writer.write
         step = max(n // 20, 1)
         for k, t in enumerate(stamps.tolist()):
-            for conn, rows in pairs:
+            for conn, rows in always:
                 write(conn, t, rows[k])
+            for conn, rows, mask in masked:
+                if mask[k]:
+                    write(conn, t, rows[k])
+                    count += 1
+            while pending and pending[0][0] <= t:
+                _, conn, raw = pending.pop(0)
+                write(conn, t, raw)
+                count += 1
             if progress is not None and k % step == 0:
                 progress('write', k / n)
-    return n * len(pairs)
+        for t, conn, raw in pending:
+            write(conn, t, raw)
+            count += 1
+    return count + n * len(always)
 
 
 def print_progress(stage: str, fraction: float) -> None:

@@ -9,15 +9,18 @@ from pathlib import Path
 from ergoskel_common.params import ParamError
 
 from .bagio import BagError, print_progress
+from .faults import FaultError
 
 
 def _replay(args) -> int:
+    from .faults import FaultSpec
     from .graph import GraphParams
     from .replay import replay
     from .report import human_summary
 
     params = GraphParams.from_yaml(args.params)
-    summary = replay(args.bag, args.out, params, None if args.quiet else print_progress)
+    faults = [FaultSpec.parse(text) for text in args.fault]
+    summary = replay(args.bag, args.out, params, None if args.quiet else print_progress, faults)
     if not args.quiet:
         print('\r', end='', file=sys.stderr)
     print(human_summary(summary))
@@ -54,6 +57,17 @@ def _compare(args) -> int:
     return 1 if bad else 0
 
 
+def _fault_sweep(args) -> int:
+    from .fault_sweep import format_table, sweep
+    from .graph import GraphParams
+
+    bags = [Path(b) for b in args.bags] or sorted(
+        p for p in Path('bags').iterdir() if (p / 'metadata.yaml').is_file())
+    results = sweep(bags, GraphParams.from_yaml(args.params))
+    print(format_table(results))
+    return 1 if any(r.violations for r in results) else 0
+
+
 def _params(args) -> int:
     from .config import default_markdown, default_yaml
 
@@ -70,6 +84,10 @@ def main(argv=None) -> int:
     p.add_argument('--out', required=True, help='output folder; must not exist or be empty')
     p.add_argument('--params', help='ROS 2 parameter YAML (the file the nodes read)')
     p.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    p.add_argument('--fault', action='append', default=[], metavar='SPEC',
+                   help='inject a fault, e.g. dropout:joints@2.0+0.3, nan:insole@2+0.01, '
+                        'spike:, saturate:, freeze:, jump:, reorder:, param:pid.kp=10@2, '
+                        'estop@3, rearm@5 (repeatable; see ergoskel_replay/faults.py)')
     p.set_defaults(func=_replay)
 
     p = sub.add_parser('synth', help='generate a lift trial bag from the sagittal lifter model')
@@ -92,6 +110,12 @@ def main(argv=None) -> int:
                         'replay, so any difference is an ordering bug (default 1e-9)')
     p.set_defaults(func=_compare)
 
+    p = sub.add_parser('fault-sweep', help='replay bags with every fault and check every '
+                                           'safety guarantee on every sample')
+    p.add_argument('bags', nargs='*', help='bag folders (default: every bag in ./bags)')
+    p.add_argument('--params', help='ROS 2 parameter YAML (the file the nodes read)')
+    p.set_defaults(func=_fault_sweep)
+
     p = sub.add_parser('params', help='print every parameter with its default, unit and range')
     p.add_argument('--markdown', action='store_true', help='as Markdown tables, not YAML')
     p.set_defaults(func=_params)
@@ -99,8 +123,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         return args.func(args)
-    except (BagError, ParamError) as exc:
-        print(f'\nergoskel: error: {exc}', file=sys.stderr)
+    except (BagError, ParamError, FaultError) as exc:
+        print(f'\nergoskel: error: {" ".join(str(exc).split())}', file=sys.stderr)  # one line
         return 2
 
 

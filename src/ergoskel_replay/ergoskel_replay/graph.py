@@ -2,28 +2,40 @@
 
 The memoryless stages (insole, COP, HD, required torque, BCF) are the same
 numpy functions the ROS nodes call per message, called here once on whole
-arrays; the closed loop (PID and motor) is stepped sample by sample with the
-same classes the nodes use. The loop order is the live graph's:
+arrays; the closed loop (PID, safety supervisor, motor) is stepped sample by
+sample with the same classes the nodes use. The loop order is the live graph's:
 
     sample k:  e[k] = tau*[k] - tau_meas[k-1]           (tau_meas[-1] = 0)
                i*[k] = PID(e[k])
-               motor applies i*[k] for one period -> tau_meas[k], i[k], V[k]
+               i[k]  = supervisor(i*[k], the readings of k, the drive's answer to k-1)
+               motor applies i[k] for one period -> tau_meas[k], current, voltage, speed
 
 so the measured torque the controller sees lags its command by one sample,
-as it does over topics. The device angles are sampled by zero-order hold: at
-each insole sample, the latest joint state stamped at or before it; samples
-before the first joint state are skipped.
+as it does over topics.
+
+The sample clock is the insole's: one tick per insole message, in stamp
+order. The device angles are sampled by zero-order hold (the latest joint
+state stamped at or before the tick; ticks before the first one are
+skipped). Where the insole falls silent for more than a sample, the
+supervisor's watchdog goes on ticking at the sample period, as its timer
+does in the live graph, until the current is zero; the controller does not
+step on those ticks, having no new setpoint. Messages that arrive stamped
+before their predecessor, repeated stamps and clock jumps are faults the
+supervisor sees at the tick they are noticed.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 from pathlib import Path
 
 import numpy as np
 
-from ergoskel_common.params import ParamError, build, load_yaml
+from ergoskel_common.params import ParamError, build, infos, load_yaml
 from ergoskel_control.pid import Pid, PidParams
+from ergoskel_control.safety import Fault, FrozenRun, SafetyParams, Supervisor, frozen_flags, \
+    reading_faults
 from ergoskel_estimation import bcf, hd, required_torque as rt
 from ergoskel_motor_sim.dc_motor import DcMotor, MotorParams
 from ergoskel_sensing import cop, insole
@@ -32,7 +44,9 @@ from . import topics as T
 
 # ROS node name -> the parameter class of its stage.
 NODE_PARAMS = {'insole': insole.InsoleParams, 'cop': cop.CopParams, 'hd': hd.HdParams,
-               'required_torque': rt.TorqueParams, 'pid': PidParams, 'motor': MotorParams}
+               'required_torque': rt.TorqueParams, 'pid': PidParams, 'safety': SafetyParams,
+               'motor': MotorParams}
+MEMORYLESS = ('insole', 'cop', 'hd', 'required_torque')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +56,7 @@ class GraphParams:
     hd: hd.HdParams = hd.HdParams()
     required_torque: rt.TorqueParams = rt.TorqueParams()
     pid: PidParams = PidParams()
+    safety: SafetyParams = SafetyParams()
     motor: MotorParams = MotorParams()
 
     @classmethod
@@ -63,81 +78,241 @@ class GraphParams:
     def with_sample_period(self, dt_s: float) -> GraphParams:
         return dataclasses.replace(
             self, pid=build(PidParams, {'sample_period_s': dt_s}, self.pid),
+            safety=build(SafetyParams, {'sample_period_s': dt_s}, self.safety),
             motor=build(MotorParams, {'sample_period_s': dt_s}, self.motor))
 
+    def updated(self, node: str, values: dict) -> GraphParams:
+        """These parameters with ``node``'s ``values`` changed, as a live ``ros2 param set``.
 
-def align(inputs: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Sample stamps (the insole's), the insole rows and the joint-state rows used."""
-    v_t = inputs[T.INSOLE_VOLTAGE.name]['stamp_ns']
-    j_t = inputs[T.JOINT_STATES.name]['stamp_ns']
-    order = np.argsort(j_t, kind='stable')
-    idx = np.searchsorted(j_t[order], v_t, side='right') - 1
-    keep = idx >= 0
-    return v_t[keep], np.nonzero(keep)[0], order[idx[keep]]
+        Refuses (:class:`ParamError`) unknown nodes and read-only parameters.
+        """
+        if node not in NODE_PARAMS:
+            raise ParamError(f'unknown node {node!r}; known: {", ".join(NODE_PARAMS)}')
+        ro = sorted(i.name for i in infos(NODE_PARAMS[node]) if i.read_only and i.name in values)
+        if ro:
+            raise ParamError(f'{node}: {", ".join(ro)} cannot change while running (read-only)')
+        return dataclasses.replace(self, **{node: build(NODE_PARAMS[node], values,
+                                                        getattr(self, node))})
 
 
-def run(inputs: dict, params: GraphParams) -> dict[str, np.ndarray]:
-    """Every signal of the graph, one value per sample, from the decoded input topics."""
-    stamps, vi, ji = align(inputs)
-    volts = inputs[T.INSOLE_VOLTAGE.name]
-    joints = inputs[T.JOINT_STATES.name]
-    voltage = np.column_stack([volts[f'voltage{i}'][vi] for i in range(T.SENSOR_COUNT)])
+@dataclasses.dataclass(frozen=True)
+class Scheduled:
+    """What happens at a stamp during a run: a parameter change, an e-stop or a re-arm."""
+
+    stamp_ns: int
+    kind: str               # 'param' | 'estop' | 'rearm'
+    node: str = ''
+    values: tuple = ()      # ((name, value), ...) for 'param'
+
+
+def _in_stamp_order(cols: dict) -> tuple[dict, np.ndarray]:
+    """A topic's messages sorted by stamp, repeats dropped; and the stamps at which a
+    message was noticed to arrive out of order (stamped at or before one already seen)."""
+    t = cols['stamp_ns']
+    seen = np.maximum.accumulate(t)
+    late = np.zeros(t.size, dtype=bool)
+    late[1:] = t[1:] <= seen[:-1]
+    order = np.argsort(t, kind='stable')
+    ts = t[order]
+    first = np.ones(ts.size, dtype=bool)
+    first[1:] = ts[1:] != ts[:-1]
+    return {k: v[order[first]] for k, v in cols.items()}, seen[:-1][late[1:]]
+
+
+def sample_clock(t_ns: np.ndarray, period_ns: int, max_fill: int
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Tick stamps over insole stamps ``t_ns`` (sorted, unique), with watchdog ticks in gaps.
+
+    Returns the ticks, the insole sample each holds (its own, or the last
+    before a gap) and a flag per tick for a clock fault: the sample came
+    sooner than half a period after the last, or after a gap longer than
+    ``max_fill`` watchdog ticks could cover.
+    """
+    n = t_ns.size
+    if n == 0:
+        z = np.zeros(0, dtype=np.int64)
+        return z, z, np.zeros(0, dtype=bool)
+    gaps = np.diff(t_ns)
+    fill = np.zeros(n, dtype=np.int64)
+    fill[:-1] = np.clip(np.rint(gaps / period_ns).astype(np.int64) - 1, 0, max_fill)
+    src = np.repeat(np.arange(n), fill + 1)
+    group_start = np.repeat(np.cumsum(fill + 1) - (fill + 1), fill + 1)
+    offset = np.arange(src.size) - group_start
+    ticks = t_ns[src] + offset * period_ns
+    jump = np.zeros(n, dtype=bool)
+    jump[1:] = (gaps < period_ns // 2) | (gaps > (fill[:-1] + 1.5) * period_ns)
+    return ticks, src, jump[src] & (offset == 0)
+
+
+def estimate(voltage: np.ndarray, theta: np.ndarray, alpha: np.ndarray, p: GraphParams
+             ) -> dict[str, np.ndarray]:
+    """The memoryless stages on whole arrays: insole to motor torque setpoint."""
+    with np.errstate(invalid='ignore', over='ignore'):  # NaN in, NaN out, zero command
+        return _estimate(voltage, theta, alpha, p)
+
+
+def _estimate(voltage, theta, alpha, p):
+    forces, saturated = insole.sensor_forces(voltage, p.insole)
+    total = insole.total_force(forces, p.insole)
+    cop_m = cop.cop_x(forces, p.cop)
+    hd_m = hd.hd_m(total, cop_m, theta, p.hd)
+    tq = p.required_torque
+    body = rt.body_torque_nm(theta, hd_m, tq)
+    spring = rt.spring_torque_nm(alpha, tq)
+    return {'force_n': forces, 'saturated': saturated, 'total_force_n': total, 'cop_m': cop_m,
+            'hd_m': hd_m, 'body_torque_nm': body, 'spring_torque_nm': spring,
+            'command_torque_nm': rt.command_torque_nm(body, spring, theta, tq)}
+
+
+def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
+        plant_joints: dict | None = None) -> dict:
+    """Every signal of the graph, one value per tick, from the decoded input topics.
+
+    ``schedule`` changes parameters, stops or re-arms at given stamps.
+    ``plant_joints`` is the joint-state topic that moves the simulated motor
+    (default: the one the graph reads); a fault-injection run passes the
+    clean one, since a broken encoder does not change how the hip moves.
+    """
+    volts, late_v = _in_stamp_order(inputs[T.INSOLE_VOLTAGE.name])
+    joints, late_j = _in_stamp_order(inputs[T.JOINT_STATES.name])
+    plant = joints if plant_joints is None else _in_stamp_order(plant_joints)[0]
+    sp = params.safety
+    period_ns = int(round(params.pid.sample_period_s * 1e9))
+    max_fill = int(math.ceil(sp.zero_within_s / params.pid.sample_period_s)) + 10
+    ticks, src, jump = sample_clock(volts['stamp_ns'], period_ns, max_fill)
+    jt = joints['stamp_ns']
+    ji = np.searchsorted(jt, ticks, side='right') - 1
+    keep = ji >= 0
+    ticks, src, jump, ji = ticks[keep], src[keep], jump[keep], ji[keep]
+    real = np.zeros(ticks.size, dtype=bool)
+    real[1:] = src[1:] != src[:-1]
+    if ticks.size:
+        real[0] = True
+
+    voltage = np.column_stack([volts[f'voltage{i}'][src] for i in range(T.SENSOR_COUNT)])
     theta = joints['torso_flexion_rad'][ji]
     alpha = joints['hip_flexion_rad'][ji]
     alpha_dot = joints['hip_velocity_rad_s'][ji]
+    pi = np.maximum(np.searchsorted(plant['stamp_ns'], ticks, side='right') - 1, 0)
+    plant_rate = plant['hip_velocity_rad_s'][pi] if plant['stamp_ns'].size else np.zeros(0)
 
-    forces, saturated = insole.sensor_forces(voltage, params.insole)
-    total = insole.total_force(forces, params.insole)
-    cop_m = cop.cop_x(forces, params.cop)
-    hd_m = hd.hd_m(total, cop_m, theta, params.hd)
-    tq = params.required_torque
-    body = rt.body_torque_nm(theta, hd_m, tq)
-    spring = rt.spring_torque_nm(alpha, tq)
-    command = rt.command_torque_nm(body, spring, theta, tq)
+    # The memoryless stages, piecewise where the schedule changes their parameters.
+    schedule = tuple(sorted(schedule, key=lambda e: e.stamp_ns))
+    at = np.searchsorted(ticks, [e.stamp_ns for e in schedule], side='left')
+    n = ticks.size
+    segments, p_seg = [(0, params)], params
+    for k, ev in zip(at.tolist(), schedule):
+        if ev.kind == 'param' and ev.node in MEMORYLESS:
+            p_seg = p_seg.updated(ev.node, dict(ev.values))
+            segments.append((k, p_seg))
+    sig = {}
+    for (k0, p), (k1, _) in zip(segments, segments[1:] + [(n, None)]):
+        part = estimate(voltage[k0:k1], theta[k0:k1], alpha[k0:k1], p)
+        for key, v in part.items():
+            if key not in sig:
+                sig[key] = np.empty((n, *v.shape[1:]), dtype=v.dtype)
+            sig[key][k0:k1] = v
+    forces, command = sig['force_n'], sig['command_torque_nm']
 
-    n = stamps.size
+    # What the supervisor sees in the readings, for every tick at once.
+    frozen = frozen_flags(np.column_stack([volts[f'voltage{i}'] for i in
+                                           range(T.SENSOR_COUNT)]), sp, FrozenRun())[src]
+    faults = reading_faults(
+        sp, voltage_v=voltage, force_n=forces, saturated=sig['saturated'],
+        total_force_n=sig['total_force_n'], cop_m=sig['cop_m'], torso_rad=theta, hip_rad=alpha,
+        hip_rate_rad_s=alpha_dot, insole_age_s=(ticks - volts['stamp_ns'][src]) * 1e-9,
+        joints_age_s=(ticks - jt[ji]) * 1e-9, frozen=frozen)
+    faults |= np.where(jump, int(Fault.CLOCK_JUMP), 0)
+    for late in (late_v, late_j):
+        hit = np.searchsorted(ticks, late, side='left')
+        faults[hit[hit < n]] |= int(Fault.OUT_OF_ORDER)
+
     current_cmd = np.empty(n)
     err = np.empty(n)
+    safe = np.empty(n)
+    state = np.empty(n)
+    seen = np.empty(n, dtype=np.int64)
     measured = np.empty(n)
     current = np.empty(n)
     voltage_out = np.empty(n)
     speed = np.empty(n)
-    pid, motor = Pid(params.pid), DcMotor(params.motor)
-    pid_step, motor_step = pid.step, motor.step
-    tau_meas = 0.0
-    for k, (tau_star, hip_rate) in enumerate(zip(command.tolist(), alpha_dot.tolist())):
-        err[k] = tau_star - tau_meas
-        i_cmd = current_cmd[k] = pid_step(tau_star, tau_meas)
-        out = motor_step(i_cmd, hip_rate)
+    pid, sup, motor = Pid(params.pid), Supervisor(sp), DcMotor(params.motor)
+    p_loop = params
+    pid_step, sup_step, motor_step = pid.step, sup.step, motor.step
+    tau_meas = i_cmd = i_meas = v_meas = w_meas = 0.0
+    todo = [(k, ev) for k, ev in zip(at.tolist(), schedule) if ev.node not in MEMORYLESS]
+    next_k = todo[0][0] if todo else n
+    for k, (t, is_real, tau_star, torso, hip_rate, f) in enumerate(zip(
+            ticks.tolist(), real.tolist(), command.tolist(), theta.tolist(),
+            plant_rate.tolist(), faults.tolist())):
+        while k >= next_k:
+            _, ev = todo.pop(0)
+            next_k = todo[0][0] if todo else n
+            if ev.kind == 'estop':
+                sup.estop(t)
+            elif ev.kind == 'rearm':
+                sup.rearm(t)
+            else:
+                p_loop = p_loop.updated(ev.node, dict(ev.values))
+                {'pid': pid.set_params, 'safety': sup.set_params,
+                 'motor': motor.set_params}[ev.node](getattr(p_loop, ev.node))
+        if is_real:
+            err[k] = tau_star - tau_meas
+            i_cmd = pid_step(tau_star, tau_meas)
+        else:
+            err[k] = math.nan
+        current_cmd[k] = i_cmd
+        i_safe = safe[k] = sup_step(t, i_cmd, f, torso, i_meas, v_meas, w_meas)
+        state[k], seen[k] = sup.state, sup.last_faults
+        out = motor_step(i_safe, hip_rate)
         tau_meas = measured[k] = out.joint_torque_nm
-        current[k], voltage_out[k], speed[k] = out.current_a, out.voltage_v, out.motor_speed_rad_s
+        i_meas = current[k] = out.current_a
+        v_meas = voltage_out[k] = out.voltage_v
+        w_meas = speed[k] = out.motor_speed_rad_s
 
+    spring = sig['spring_torque_nm']
     device_moment = 2.0 * (spring + measured)  # both sides of the device
-    args = (theta, hd_m, tq.body_mass_kg, tq.height_m, tq.load_mass_kg)
-    return {
-        'stamp_ns': stamps, 'voltage_v': voltage, 'force_n': forces, 'saturated': saturated,
-        'total_force_n': total, 'cop_m': cop_m, 'hd_m': hd_m,
+    tq = params.required_torque
+    args = (theta, sig['hd_m'], tq.body_mass_kg, tq.height_m, tq.load_mass_kg)
+    with np.errstate(invalid='ignore', over='ignore'):
+        sig['bcf_n'] = bcf.bcf_n(*args)
+        sig['bcf_assisted_n'] = bcf.bcf_n(*args, device_moment)
+    sig.update({
+        'stamp_ns': ticks, 'real': real, 'voltage_v': voltage,
         'torso_flexion_rad': theta, 'hip_flexion_rad': alpha, 'hip_velocity_rad_s': alpha_dot,
-        'body_torque_nm': body, 'spring_torque_nm': spring, 'command_torque_nm': command,
-        'current_cmd_a': current_cmd, 'torque_error_nm': err, 'joint_torque_nm': measured,
+        'plant_hip_velocity_rad_s': plant_rate,
+        'current_cmd_a': current_cmd, 'torque_error_nm': err, 'safe_current_a': safe,
+        'safety_state': state, 'fault_bits': seen, 'joint_torque_nm': measured,
         'current_a': current, 'voltage_v_motor': voltage_out, 'motor_speed_rad_s': speed,
-        'bcf_n': bcf.bcf_n(*args), 'bcf_assisted_n': bcf.bcf_n(*args, device_moment),
-    }
+        'safety_events': list(sup.events),
+    })
+    return sig
 
 
-def output_streams(sig: dict, params: GraphParams) -> list[tuple[T.Topic, dict]]:
-    """The graph's output topics with their signal columns."""
+def output_streams(sig: dict, params: GraphParams
+                   ) -> list[tuple[T.Topic, dict, np.ndarray | None]]:
+    """The graph's output topics: (topic, signal columns, ticks it publishes on or None = all).
+
+    What the sensing, estimation and control nodes publish exists on sample
+    ticks only; the supervisor's command and the motor's answer on every tick.
+    """
     n = sig['stamp_ns'].size
+    real = None if bool(np.all(sig['real'])) else sig['real']
     sx = params.cop.sensor_x_m
     forces = {f'force{i}': sig['force_n'][:, i] for i in range(T.SENSOR_COUNT)}
     forces.update({f'saturated{i}': sig['saturated'][:, i].astype(float)
                    for i in range(T.SENSOR_COUNT)})
     forces.update({f'x{i}': np.full(n, sx[i]) for i in range(T.SENSOR_COUNT)})
-    pick = lambda topic, **rename: (topic, {s: sig[rename.get(s, s)] for s in topic.fields})
+
+    def pick(topic, mask, **rename):
+        return topic, {s: sig[rename.get(s, s)] for s in topic.fields}, mask
+
     return [
-        (T.INSOLE_FORCES, forces),
-        pick(T.INSOLE_COP), pick(T.INSOLE_LOAD), pick(T.HD), pick(T.REQUIRED_TORQUE),
-        pick(T.SPRING_TORQUE), pick(T.TORQUE_COMMAND), pick(T.CURRENT_COMMAND),
-        pick(T.MOTOR_JOINT), pick(T.MOTOR_ELECTRICAL, voltage_v='voltage_v_motor'),
-        pick(T.BCF), pick(T.BCF_ASSISTED),
+        (T.INSOLE_FORCES, forces, real),
+        pick(T.INSOLE_COP, real), pick(T.INSOLE_LOAD, real), pick(T.HD, real),
+        pick(T.REQUIRED_TORQUE, real), pick(T.SPRING_TORQUE, real),
+        pick(T.TORQUE_COMMAND, real), pick(T.CURRENT_COMMAND, real),
+        pick(T.SAFETY_COMMAND, None), pick(T.MOTOR_JOINT, None),
+        pick(T.MOTOR_ELECTRICAL, None, voltage_v='voltage_v_motor'),
+        pick(T.BCF, real), pick(T.BCF_ASSISTED, real),
     ]

@@ -10,7 +10,7 @@ import numpy as np
 from . import topics as T
 from .bagio import BagError, Progress, atomic_dir, read_topics, write_bag
 from .graph import GraphParams, output_streams, run
-from .report import figures, summarize
+from .report import diagnostics, figures, summarize
 
 
 def _check_inputs(bag: Path, inputs: dict) -> float:
@@ -35,25 +35,39 @@ def _check_inputs(bag: Path, inputs: dict) -> float:
 
 
 def replay(bag: str | Path, out: str | Path, params: GraphParams | None = None,
-           progress: Progress | None = None) -> dict:
+           progress: Progress | None = None, faults=()) -> dict:
     """Run the graph over ``bag`` and write the output bag, summary and figures to ``out``.
 
-    Returns the summary. Raises :class:`BagError` (or ``ParamError``) with the
-    file and the problem; ``out`` is then left as it was.
+    ``faults`` (:class:`ergoskel_replay.faults.FaultSpec`) are injected into
+    the decoded inputs, which the bag on disk never sees. Returns the summary.
+    Raises :class:`BagError` (or ``ParamError``) with the file and the
+    problem; ``out`` is then left as it was.
     """
+    return replay_signals(bag, out, params, progress, faults)[0]
+
+
+def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None = None,
+                   progress: Progress | None = None, faults=(), with_figures: bool = True
+                   ) -> tuple[dict, dict, dict]:
+    """:func:`replay`, returning the summary, every signal, and the bag's clean inputs."""
+    from .faults import inject
+
     bag, out = Path(bag), Path(out)
     params = params or GraphParams()
     inputs = read_topics(bag, T.REQUIRED_INPUTS, progress)
     dt = _check_inputs(bag, inputs)
     params = params.with_sample_period(dt)
-    sig = run(inputs, params)
+    sensed, schedule = inject(inputs, faults, params)
+    sig = run(sensed, params, schedule, plant_joints=inputs[T.JOINT_STATES.name])
     if sig['stamp_ns'].size == 0:
         raise BagError(f'{bag}: no insole sample comes after the first joint state')
     summary = summarize(sig, params)
+    summary['faults_injected'] = [f.text for f in faults]
     with atomic_dir(out) as tmp:
         summary['messages_written'] = write_bag(tmp / 'bag', sig['stamp_ns'],
-                                                output_streams(sig, params), progress)
-        summary['figures'] = [p.name for p in figures(sig, tmp)]
+                                                output_streams(sig, params),
+                                                diagnostics(sig), progress)
+        summary['figures'] = [p.name for p in figures(sig, tmp)] if with_figures else []
         summary['input_bag'] = str(bag)
         (tmp / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
-    return summary
+    return summary, sig, inputs

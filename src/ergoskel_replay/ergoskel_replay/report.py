@@ -6,15 +6,21 @@ from pathlib import Path
 
 import numpy as np
 
+from ergoskel_control.safety import ARMED, ESTOPPED, Fault, fault_names
+
+from . import topics as T
+
 
 def summarize(sig: dict, params) -> dict:
     """The summary.json of a replay (SI units, named in each key)."""
     t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
-    err = sig['command_torque_nm'] - sig['joint_torque_nm']
+    real = sig['real']
+    err = (sig['command_torque_nm'] - sig['joint_torque_nm'])[real]
     bcf0, bcf1 = sig['bcf_n'], sig['bcf_assisted_n']
     dt = float(np.median(np.diff(sig['stamp_ns']))) * 1e-9 if t.size > 1 else float('nan')
     return {
-        'samples': int(t.size),
+        'samples': int(np.count_nonzero(real)),
+        'watchdog_ticks': int(t.size - np.count_nonzero(real)),
         'duration_s': float(t[-1]) if t.size else 0.0,
         'sample_rate_hz': 1.0 / dt,
         'peak_required_torque_nm': float(np.max(sig['body_torque_nm'])),
@@ -34,7 +40,39 @@ def summarize(sig: dict, params) -> dict:
         'saturated_samples_per_sensor': [int(x) for x in np.sum(sig['saturated'], axis=0)],
         'assist_percent': params.required_torque.assist_percent,
         'current_limit_a': params.pid.current_limit_a,
+        'safety': safety_summary(sig, params),
     }
+
+
+def safety_summary(sig: dict, params) -> dict:
+    """What the supervisor did: trips, re-arms, time stopped, faults seen."""
+    events = sig['safety_events']
+    state = sig['safety_state']
+    dt = params.safety.sample_period_s
+    bits = sig['fault_bits']
+    seen = {f.name.lower(): int(np.count_nonzero(bits & int(f))) for f in Fault}
+    t0 = int(sig['stamp_ns'][0]) if sig['stamp_ns'].size else 0
+    return {
+        'trips': sum(e.kind == 'trip' for e in events),
+        'rearms': sum(e.kind == 'rearm' for e in events),
+        'stopped_s': float(np.count_nonzero(state != ARMED) * dt),
+        'estopped_s': float(np.count_nonzero(state == ESTOPPED) * dt),
+        'ticks_with_fault': {k: v for k, v in seen.items() if v},
+        'peak_safe_current_a': float(np.max(sig['safe_current_a'], initial=0.0)),
+        'zero_within_s': params.safety.zero_within_s,
+        'events': [dict(e.as_dict(), t_s=(e.stamp_ns - t0) * 1e-9) for e in events[:100]],
+        'events_not_listed': max(len(events) - 100, 0),
+    }
+
+
+def diagnostics(sig: dict) -> list[tuple[str, str, int, object]]:
+    """The supervisor's events as /diagnostics messages (ERROR on a trip, OK on a re-arm)."""
+    level = {'trip': 2, 'rearm': 0, 'rearm_refused': 1}  # DiagnosticStatus ERROR / OK / WARN
+    return [(T.DIAGNOSTICS_TOPIC, T.DIAGNOSTIC_ARRAY, e.stamp_ns,
+             T.diagnostic(e.stamp_ns, level[e.kind], e.message,
+                          {'event': e.kind, 'faults': ','.join(fault_names(e.faults)),
+                           'stamp_ns': e.stamp_ns}))
+            for e in sig['safety_events']]
 
 
 def human_summary(summary: dict) -> str:
@@ -53,7 +91,16 @@ def human_summary(summary: dict) -> str:
         f"BCF     peak {s['peak_bcf_unassisted_n']:.0f} N -> {s['peak_bcf_assisted_n']:.0f} N "
         f"with the device ({s['peak_bcf_reduction_percent']:.1f} % less; "
         f"{s['mean_bcf_reduction_percent']:.1f} % less on average)",
+        _safety_line(s['safety']),
     ])
+
+
+def _safety_line(s: dict) -> str:
+    if not s['trips']:
+        return 'safety  no trips'
+    first = s['events'][0]
+    return (f"safety  {s['trips']} trip(s), {s['rearms']} re-arm(s), motor stopped "
+            f"{s['stopped_s']:.2f} s; first at {first['t_s']:.3f} s: {first['message']}")
 
 
 def figures(sig: dict, out_dir: Path) -> list[Path]:
@@ -76,7 +123,11 @@ def figures(sig: dict, out_dir: Path) -> list[Path]:
     ax[1].plot(t, sig['command_torque_nm'] - sig['joint_torque_nm'], lw=1)
     ax[1].set_ylabel('torque error [N.m]')
     ax[2].plot(t, sig['current_a'], lw=1, label='armature')
-    ax[2].plot(t, sig['current_cmd_a'], '--', lw=1, label='command')
+    ax[2].plot(t, sig['current_cmd_a'], '--', lw=1, label='PID command')
+    stopped = sig['safety_state'] != ARMED
+    if np.any(stopped):
+        ax[2].fill_between(t, 0, 1, where=stopped, transform=ax[2].get_xaxis_transform(),
+                           color='tab:red', alpha=0.15, label='supervisor stopped')
     ax[2].set_ylabel('current [A]')
     ax[2].legend(loc='upper right', fontsize=8)
     ax[3].plot(t, sig['motor_speed_rad_s'], lw=1)

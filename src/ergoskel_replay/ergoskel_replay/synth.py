@@ -239,5 +239,5 @@ def write_trial(path, spec: LiftSpec) -> dict:
     volt.update({f'x{i}': np.full(n, sx[i]) for i in range(T.SENSOR_COUNT)})
     streams.append((T.INSOLE_VOLTAGE, volt))
     streams.append((T.JOINT_STATES, {k: trial[k] for k in T.JOINT_STATES.fields}))
-    write_bag(path, stamps, streams)
+    write_bag(path, stamps, [(topic, signals, None) for topic, signals in streams])
     return trial

@@ -167,6 +167,14 @@ CURRENT_COMMAND = Topic(C.CURRENT_COMMAND, VECTOR3_STAMPED, C.HIP_FRAME,
                         {'current_cmd_a': 'vector.x', 'torque_error_nm': 'vector.y'},
                         'PID output: vector.x = current command A, '
                         'vector.y = torque error it acted on N.m')
+SAFETY_COMMAND = Topic(C.SAFETY_COMMAND, VECTOR3_STAMPED, C.HIP_FRAME,
+                       {'safe_current_a': 'vector.x', 'plant_hip_velocity_rad_s': 'vector.y',
+                        'hip_flexion_rad': 'vector.z'},
+                       'the drive input the supervisor lets through: vector.x = current A, '
+                       'vector.y = hip velocity the plant moves at rad/s, vector.z = hip '
+                       'flexion rad')
+DIAGNOSTIC_ARRAY = 'diagnostic_msgs/msg/DiagnosticArray'
+DIAGNOSTICS_TOPIC = C.DIAGNOSTICS
 MOTOR_JOINT = JointTopic(C.MOTOR_JOINT, JOINT_STATE, C.HIP_FRAME,
                          {'hip_flexion_rad': 'position[0]', 'hip_velocity_rad_s': 'velocity[0]',
                           'joint_torque_nm': 'effort[0]'},
@@ -184,5 +192,15 @@ BCF_ASSISTED = Topic(C.BCF_ASSISTED, WRENCH_STAMPED, C.L5S1_FRAME,
                      'back compressive force with spring and motor, N')
 
 OUTPUT_TOPICS = (INSOLE_FORCES, INSOLE_COP, INSOLE_LOAD, HD, REQUIRED_TORQUE, SPRING_TORQUE,
-                 TORQUE_COMMAND, CURRENT_COMMAND, MOTOR_JOINT, MOTOR_ELECTRICAL, BCF,
-                 BCF_ASSISTED)
+                 TORQUE_COMMAND, CURRENT_COMMAND, SAFETY_COMMAND, MOTOR_JOINT, MOTOR_ELECTRICAL,
+                 BCF, BCF_ASSISTED)
+
+
+def diagnostic(stamp_ns: int, level: int, message: str, values: dict):
+    """A DiagnosticArray with the supervisor's one status (the /diagnostics convention)."""
+    kv = _T['diagnostic_msgs/msg/KeyValue']
+    status = _T['diagnostic_msgs/msg/DiagnosticStatus'](
+        level, C.SAFETY_STATUS_NAME, message, C.HIP_FRAME,
+        [kv(str(k), str(v)) for k, v in values.items()])
+    stamp = _T['builtin_interfaces/msg/Time'](stamp_ns // 1_000_000_000, stamp_ns % 1_000_000_000)
+    return _T[DIAGNOSTIC_ARRAY](_T['std_msgs/msg/Header'](stamp, ''), [status])

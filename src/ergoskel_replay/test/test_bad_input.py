@@ -24,7 +24,7 @@ def _rewrite(src, dst, edit=None, drop=()):
         sig = {k: v.copy() for k, v in cols[topic.name].items() if k != 'stamp_ns'}
         if edit:
             edit(topic, sig)
-        streams.append((topic, sig))
+        streams.append((topic, sig, None))
     write_bag(dst, stamps, streams)
     return dst
 
@@ -69,7 +69,8 @@ def test_wrong_message_type(stoop_bag, tmp_path):
     cols = read_topics(stoop_bag, [T.INSOLE_VOLTAGE])[T.INSOLE_VOLTAGE.name]
     v = {k: x for k, x in cols.items() if k != 'stamp_ns'}
     bag = tmp_path / 'wrongtype'
-    write_bag(bag, cols['stamp_ns'], [(T.INSOLE_VOLTAGE, v), (fake, {'x': v['voltage0']})])
+    write_bag(bag, cols['stamp_ns'],
+              [(T.INSOLE_VOLTAGE, v, None), (fake, {'x': v['voltage0']}, None)])
     _fails(bag, tmp_path / 'out', 'has type geometry_msgs/msg/PointStamped, expected '
                                   'sensor_msgs/msg/JointState')
 
@@ -110,3 +111,67 @@ def test_cli_prints_one_error_line_and_fails(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f'ergoskel: error: {tmp_path / "none"}: no such bag']
     assert not (tmp_path / 'o').exists()
+
+
+def _empty_mcap(bag):
+    (mcap,) = bag.glob('*.mcap')
+    mcap.write_bytes(b'')
+
+
+def _random_mcap(bag):
+    (mcap,) = bag.glob('*.mcap')
+    mcap.write_bytes(np.random.default_rng(7).integers(0, 256, 4096, dtype=np.uint8).tobytes())
+
+
+def _no_samples(bag, tmp_path):
+    from rosbags.rosbag2 import Writer
+    from rosbags.rosbag2.enums import StoragePlugin
+    dst = tmp_path / 'nosamples'
+    with Writer(dst, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        for topic in T.REQUIRED_INPUTS:
+            w.add_connection(topic.name, topic.msgtype, typestore=T.TYPESTORE)
+    return dst
+
+
+def _unknown_topics(bag, tmp_path):
+    fake = T.Topic('/some/other', T.POINT_STAMPED, 'x', {'x': 'point.x'}, '')
+    dst = tmp_path / 'unknown'
+    write_bag(dst, np.arange(1, 11, dtype=np.int64) * 1_000_000, [(fake, {'x': np.zeros(10)},
+                                                                     None)])
+    return dst
+
+
+@pytest.mark.parametrize('case, words', [
+    ('truncated', 'cannot read bag'), ('empty', 'cannot read bag'),
+    ('corrupted', 'cannot read bag'), ('no_samples', 'has no messages'),
+    ('unknown_topics', 'missing topic(s) /exo/joint_states, /insole/right/voltage '
+                       '(it has /some/other)'),
+    ('bad_yaml', 'not valid YAML'), ('yaml_not_params', 'has no "ros__parameters" mapping'),
+    ('param_out_of_range', 'assist_percent: 150.0 is above its maximum 100.0')])
+def test_every_bad_file_gives_one_error_line_exit_2_and_no_output(
+        case, words, bag_copy, stoop_bag, tmp_path, capsys):
+    bag, args, named = bag_copy, [], bag_copy
+    if case == 'truncated':
+        (mcap,) = bag.glob('*.mcap')
+        mcap.write_bytes(mcap.read_bytes()[:100_000])
+    elif case == 'empty':
+        _empty_mcap(bag)
+    elif case == 'corrupted':
+        _random_mcap(bag)
+    elif case == 'no_samples':
+        bag = named = _no_samples(stoop_bag, tmp_path)
+    elif case == 'unknown_topics':
+        bag = named = _unknown_topics(stoop_bag, tmp_path)
+    else:
+        named = tmp_path / 'params.yaml'
+        named.write_text({'bad_yaml': 'pid: {kp: [\n',
+                          'yaml_not_params': 'pid:\n  kp: 1\n',
+                          'param_out_of_range': 'required_torque:\n  ros__parameters:\n'
+                                                '    assist_percent: 150\n'}[case])
+        args = ['--params', str(named)]
+    out = tmp_path / 'out'
+    assert main(['replay', str(bag), '--out', str(out), '--quiet', *args]) == 2
+    lines = [x for x in capsys.readouterr().err.splitlines() if x.strip()]
+    assert len(lines) == 1
+    assert lines[0].startswith(f'ergoskel: error: {named}') and words in lines[0]
+    assert not out.exists() and not list(tmp_path.glob('.out.*'))

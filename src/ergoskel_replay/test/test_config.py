@@ -1,8 +1,10 @@
 from pathlib import Path
 
 import pytest
+import yaml
 
 from ergoskel_common.params import infos
+from ergoskel_replay import topics as T
 from ergoskel_replay.config import default_yaml
 from ergoskel_replay.graph import NODE_PARAMS, GraphParams
 
@@ -44,3 +46,15 @@ def test_readme_parameter_tables_are_current():
     begin = readme.index('<!-- params:begin')
     table = readme[readme.index('\n', begin) + 1:readme.index('<!-- params:end -->')]
     assert table == default_markdown(), 'regenerate with: ergoskel params --markdown'
+
+
+def test_launch_records_and_qos_cover_every_output_topic():
+    import ast
+    bringup = CONFIG.parents[1]
+    tree = ast.parse((bringup / 'launch' / 'ergoskel.launch.py').read_text())
+    outputs = next(ast.literal_eval(n.value) for n in ast.walk(tree) if isinstance(n, ast.Assign)
+                   and getattr(n.targets[0], 'id', '') == 'OUTPUTS')
+    names = {t.name for t in T.OUTPUT_TOPICS}
+    assert set(outputs) == names | {T.DIAGNOSTICS_TOPIC}
+    qos = yaml.safe_load((bringup / 'config' / 'record_qos.yaml').read_text())
+    assert set(qos) == names

@@ -1,0 +1,153 @@
+"""Faults injected into a bag's decoded inputs, to replay what a broken sensor or a user does.
+
+A fault is written ``KIND:TARGET@START+SPAN`` (times in seconds from the
+trial's first insole sample); TARGET is ``insole`` (/insole/right/voltage) or
+``joints`` (/exo/joint_states):
+
+=================================  ======================================================
+``dropout:joints@2.0+0.3``         no messages for 0.3 s
+``nan:insole@2.0+0.01``            every reading NaN for 10 ms
+``spike:joints@2.0+0.005``         readings far outside any plausible value, alternating sign
+``saturate:insole@2.0+0.2``        every sensor at the amplifier's full scale
+``freeze:insole@2.0+0.5``          readings stuck at their value at 2.0 s, stamps still fresh
+``jump:joints@2.0+-0.5``           stamps from 2.0 s on shifted by -0.5 s (a clock jump)
+``reorder:insole@2.0+0.05``        neighbouring messages swapped for 50 ms
+``param:pid.kp=10@2.0``            a parameter set mid-run, as ``ros2 param set`` would
+``estop@2.0`` / ``rearm@4.0``      the user's emergency stop and deliberate re-arm
+=================================  ======================================================
+
+The graph reads the faulted topics; the simulated motor still moves with the
+hip as it really moved (a broken encoder does not stop a hip).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import re
+
+import numpy as np
+import yaml
+
+from ergoskel_common.params import ParamError
+
+from . import topics as T
+from .graph import GraphParams, Scheduled
+
+TARGETS = {'insole': T.INSOLE_VOLTAGE.name, 'joints': T.JOINT_STATES.name}
+SIGNAL_KINDS = ('dropout', 'nan', 'spike', 'saturate', 'freeze', 'jump', 'reorder')
+SPIKE = {'insole': 50.0, 'joints': 50.0}  # V and rad, rad/s: far outside any range
+
+_SIGNAL = re.compile(r'^(?P<kind>[a-z]+):(?P<target>[a-z]+)@(?P<start>[-+0-9.eE]+)'
+                     r'\+(?P<span>[-+0-9.eE]+)$')
+_PARAM = re.compile(r'^param:(?P<node>[a-z_]+)\.(?P<name>[a-z0-9_]+)=(?P<value>[^@]+)'
+                    r'@(?P<start>[-+0-9.eE]+)$')
+_EVENT = re.compile(r'^(?P<kind>estop|rearm)@(?P<start>[-+0-9.eE]+)$')
+
+
+class FaultError(ValueError):
+    """A fault description that cannot be used, with the reason."""
+
+
+@dataclasses.dataclass(frozen=True)
+class FaultSpec:
+    """One fault: what, on which topic (or parameter), from when, for how long."""
+
+    text: str
+    kind: str
+    start_s: float
+    span_s: float = 0.0          # duration, or the stamp shift of a jump
+    target: str = ''             # 'insole' | 'joints'
+    node: str = ''
+    values: tuple = ()
+
+    @classmethod
+    def parse(cls, text: str) -> FaultSpec:
+        text = text.strip()
+        try:
+            if m := _SIGNAL.match(text):
+                kind, target = m['kind'], m['target']
+                if kind not in SIGNAL_KINDS:
+                    raise FaultError(f'unknown fault kind {kind!r}; known: '
+                                     f'{", ".join(SIGNAL_KINDS)}, param, estop, rearm')
+                if target not in TARGETS:
+                    raise FaultError(f'unknown target {target!r}; known: {", ".join(TARGETS)}')
+                if kind == 'saturate' and target != 'insole':
+                    raise FaultError('only the insole saturates')
+                span = float(m['span'])
+                if kind != 'jump' and span <= 0.0:
+                    raise FaultError('the duration after "+" must be positive')
+                return cls(text, kind, float(m['start']), span, target)
+            if m := _PARAM.match(text):
+                value = yaml.safe_load(m['value'])
+                return cls(text, 'param', float(m['start']), node=m['node'],
+                           values=((m['name'], value),))
+            if m := _EVENT.match(text):
+                return cls(text, m['kind'], float(m['start']))
+        except (ValueError, yaml.YAMLError) as exc:  # FaultError and float() alike
+            raise FaultError(f'fault {text!r}: {exc}') from None
+        raise FaultError(f'fault {text!r}: expected KIND:insole|joints@START+SPAN, '
+                         f'param:NODE.NAME=VALUE@START, estop@START or rearm@START')
+
+
+def _window(t: np.ndarray, start_ns: int, span_ns: int) -> np.ndarray:
+    return (t >= start_ns) & (t < start_ns + span_ns)
+
+
+def _apply(cols: dict, spec: FaultSpec, t0_ns: int, params: GraphParams) -> dict:
+    t = cols['stamp_ns']
+    start = t0_ns + int(round(spec.start_s * 1e9))
+    span = int(round(spec.span_s * 1e9))
+    signals = ([f'voltage{i}' for i in range(T.SENSOR_COUNT)] if spec.target == 'insole'
+               else [k for k in cols if k != 'stamp_ns'])
+    out = {k: v.copy() for k, v in cols.items()}
+    if spec.kind == 'jump':
+        out['stamp_ns'] = np.where(t >= start, t + span, t)
+        return out
+    win = _window(t, start, span)
+    if spec.kind == 'dropout':
+        return {k: v[~win] for k, v in out.items()}
+    if spec.kind == 'reorder':
+        idx = np.arange(t.size)
+        hits = np.nonzero(win)[0]
+        pairs = hits[: hits.size // 2 * 2].reshape(-1, 2)
+        idx[pairs[:, 0]], idx[pairs[:, 1]] = pairs[:, 1], pairs[:, 0]
+        return {k: v[idx] for k, v in out.items()}
+    for k in signals:
+        v = out[k]
+        if spec.kind == 'nan':
+            v[win] = np.nan
+        elif spec.kind == 'spike':
+            sign = np.where(np.arange(t.size) % 2 == 0, 1.0, -1.0)
+            v[win] = v[win] + sign[win] * SPIKE[spec.target]
+        elif spec.kind == 'saturate':
+            v[win] = params.insole.full_scale_voltage_v
+        elif spec.kind == 'freeze':
+            first = np.argmax(win) if win.any() else None
+            if first is not None:
+                v[win] = v[first]
+    return out
+
+
+def inject(inputs: dict, faults, params: GraphParams) -> tuple[dict, tuple[Scheduled, ...]]:
+    """The inputs as the faulty sensors deliver them, and the scheduled events.
+
+    ``inputs`` is left as it was. A parameter fault that the node would
+    refuse raises :class:`ParamError`, as ``ros2 param set`` would refuse it.
+    """
+    t0 = int(inputs[T.INSOLE_VOLTAGE.name]['stamp_ns'][0])
+    sensed = dict(inputs)
+    schedule = []
+    for spec in faults:
+        at = t0 + int(round(spec.start_s * 1e9))
+        if spec.kind in SIGNAL_KINDS:
+            name = TARGETS[spec.target]
+            sensed[name] = _apply(sensed[name], spec, t0, params)
+        elif spec.kind == 'param':
+            try:
+                params.updated(spec.node, dict(spec.values))
+            except ParamError as exc:
+                raise ParamError(f'fault {spec.text!r}: refused: {exc}') from None
+            schedule.append(Scheduled(at, 'param', spec.node, spec.values))
+        else:
+            schedule.append(Scheduled(at, spec.kind))
+    return sensed, tuple(schedule)

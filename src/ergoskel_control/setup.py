@@ -15,11 +15,12 @@ setup(
     zip_safe=True,
     maintainer='ergoskel developers',
     maintainer_email='dev@ergoskel.org',
-    description='Control stage of ergoskel: the discrete PID torque controller.',
+    description='Control stage of ergoskel: the PID torque controller and the safety supervisor.',
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'pid = ergoskel_control.pid_node:main',
+            'safety = ergoskel_control.safety_node:main',
         ],
     },
 )

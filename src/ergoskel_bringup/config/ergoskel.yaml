@@ -78,6 +78,47 @@ pid:
     # controller period; the seed sampled at 1 kHz [s, range [1e-05, 0.1], read-only]
     sample_period_s: 0.001
 
+safety:
+  ros__parameters:
+    # largest motor torque at the hip; the stoop with 10 kg needs 65 [N.m, range [0, 200], read-only]
+    max_joint_torque_nm: 80.0
+    # largest rate of change of the commanded motor torque; a normal lift peaks near 1000 [N.m/s, range [1, 20000], read-only]
+    max_torque_rate_nm_per_s: 1500.0
+    # largest current command, and the over-current trip [A, range [0, 100], read-only]
+    max_current_a: 12.0
+    # drive voltage trip; near the 48 V supply the drive loses control of the current [V, range [1, 400], read-only]
+    max_voltage_v: 46.0
+    # motor shaft speed trip, below the 415 rad/s no-load speed at 48 V [rad/s, range [1, 5000], read-only]
+    max_motor_speed_rad_s: 380.0
+    # largest flexing (forward-pushing) current while upright: what cancelling the rotor's reflected inertia takes (0.9 A in the bundled stoop) [A, range [0, 100], read-only]
+    max_upright_flexing_a: 1.5
+    # the drive's joint torque per ampere, Kt times gear ratio (motor defaults) [N.m/A, range [0.001, 1000], read-only]
+    joint_torque_per_amp_nm_per_a: 6.942
+    # an input with no fresh sample for longer is a fault (20 samples at 1 kHz) [s, range [0, 1], read-only]
+    stale_timeout_s: 0.02
+    # time to ramp the current from its limit to zero after a fault [s, range [0, 2], read-only]
+    stop_ramp_s: 0.1
+    # torso flexion below which the wearer counts as upright (re-arm needs it) [rad, range [0, 0.785398], read-only]
+    upright_rad: 0.08726646259971647
+    # re-arm by itself after a non-e-stop fault once inputs are sound and the wearer has stood upright this long; 0 = only a deliberate re-arm [s, range [0, 600], read-only]
+    auto_rearm_s: 1.0
+    # plausible torso flexion [min, max] [rad, range [-3.14159, 3.14159], read-only]
+    torso_range_rad: [-0.5235987755982988, 2.0943951023931953]
+    # plausible hip flexion [min, max] [rad, range [-3.14159, 3.14159], read-only]
+    hip_range_rad: [-0.5235987755982988, 2.443460952792061]
+    # fastest plausible hip speed reading; a lift peaks near 2.6 [rad/s, range [0.1, 100], read-only]
+    max_hip_speed_rad_s: 8.0
+    # an insole voltage below this is a negative force reading: a wiring fault (the amplifier outputs 0 V and up) [V, range [-10, 0], read-only]
+    min_voltage_v: -0.1
+    # sole length; a loaded COP must lie on [0, this] [m, range [0.1, 0.4], read-only]
+    foot_length_m: 0.27
+    # foot load above which the COP is checked (below it the COP is undefined) [N, range [0, 1000], read-only]
+    cop_min_load_n: 20.0
+    # all insole voltages bit-identical this long means a frozen sensor; 0 = off [s, range [0, 10], read-only]
+    frozen_timeout_s: 0.05
+    # supervisor period, the sample period [s, range [1e-05, 0.1], read-only]
+    sample_period_s: 0.001
+
 motor:
   ros__parameters:
     # armature inductance L (seed Table 1) [H, range [1e-06, 1], read-only]

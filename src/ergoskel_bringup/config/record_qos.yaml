@@ -40,6 +40,11 @@
   depth: 1000
   reliability: reliable
   durability: volatile
+/safety/motor_command:
+  history: keep_last
+  depth: 1000
+  reliability: reliable
+  durability: volatile
 /motor/joint_state:
   history: keep_last
   depth: 1000

@@ -23,11 +23,12 @@ from launch_ros.substitutions import FindPackageShare
 
 NODES = (('ergoskel_sensing', 'insole'), ('ergoskel_sensing', 'cop'),
          ('ergoskel_estimation', 'hd'), ('ergoskel_estimation', 'required_torque'),
-         ('ergoskel_control', 'pid'), ('ergoskel_motor_sim', 'motor'))
+         ('ergoskel_control', 'pid'), ('ergoskel_control', 'safety'),
+         ('ergoskel_motor_sim', 'motor'))
 OUTPUTS = ('/insole/right/forces', '/insole/right/cop', '/insole/right/load', '/estimation/hd',
            '/estimation/required_torque', '/control/spring_torque', '/control/torque_command',
-           '/control/current_command', '/motor/joint_state', '/motor/electrical',
-           '/estimation/bcf', '/estimation/bcf_assisted')
+           '/control/current_command', '/safety/motor_command', '/motor/joint_state',
+           '/motor/electrical', '/estimation/bcf', '/estimation/bcf_assisted', '/diagnostics')
 
 
 def _given(name):

@@ -10,7 +10,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from ergoskel_common import contract as C  # noqa: E402
-from ergoskel_common.ros_io import joint_state, stamp_ns, vector  # noqa: E402
+from ergoskel_common.ros_io import stamp_ns, vector  # noqa: E402
 from ergoskel_common.ros_testing import Probe  # noqa: E402
 from ergoskel_motor_sim.dc_motor import DcMotor  # noqa: E402
 from ergoskel_motor_sim.motor_node import MotorNode  # noqa: E402
@@ -26,13 +26,11 @@ def ros():
 def test_motor_node(ros):
     node = MotorNode()
     probe = Probe(node, {C.MOTOR_JOINT: JointState, C.MOTOR_ELECTRICAL: Vector3Stamped},
-                  {C.CURRENT_COMMAND: Vector3Stamped, C.JOINT_STATES: JointState})
+                  {C.SAFETY_COMMAND: Vector3Stamped})
     try:
         twin = DcMotor()
         for t, (i_cmd, hip, rate) in enumerate([(2.0, 0.3, 0.5), (3.0, 0.31, 0.6)]):
-            probe.publish(C.JOINT_STATES, joint_state(t, C.HIP_FRAME, C.DEVICE_JOINTS,
-                                                      [hip, 0.2], [rate, 0.0]))
-            probe.publish(C.CURRENT_COMMAND, vector(t, C.HIP_FRAME, x=i_cmd))
+            probe.publish(C.SAFETY_COMMAND, vector(t, C.HIP_FRAME, x=i_cmd, y=rate, z=hip))
             js = probe.wait_for(C.MOTOR_JOINT, t + 1)[t]
             el = probe.wait_for(C.MOTOR_ELECTRICAL, t + 1)[t]
             want = twin.step(i_cmd, rate)

@@ -1,0 +1,187 @@
+"""safety: the supervisor between the PID and the motor; the last word on the current.
+
+    /control/current_command (Vector3Stamped) ─┐
+    /insole/right/voltage, /forces, /load, /cop ├─> /safety/motor_command (Vector3Stamped:
+    /exo/joint_states (JointState, held)        │     x current A, y hip velocity rad/s,
+    /motor/electrical (answer to k-1)          ─┘     z hip flexion rad)
+    /safety/estop (std_msgs/Bool, true = stop)  ──> /diagnostics (DiagnosticArray: every trip
+    /safety/rearm (std_srvs/Trigger service)          and re-arm, and the state once a second)
+
+Sample k is judged once the drive has answered k-1, as in the replay. A
+watchdog timer keeps the supervisor stepping when samples stop coming: after
+``stale_timeout_s`` of silence on the node's clock it trips and publishes the
+ramp to zero, one command per sample period, stamped on from the last sample.
+"""
+
+import math
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState, PointCloud2
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
+
+from ergoskel_common import contract as C
+from ergoskel_common.ros_io import STREAM_QOS, cloud_columns, header, joint_values, stamp_ns, \
+    vector
+from ergoskel_common.ros_params import StageParameters
+from ergoskel_common.sync import Joiner, LoopGate
+
+from .safety import ARMED, ESTOPPED, Fault, FrozenRun, SafetyParams, Supervisor, \
+    fault_names, frozen_flags, reading_faults
+
+COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)  # e-stop, diagnostics
+LEVEL = {'trip': DiagnosticStatus.ERROR, 'rearm': DiagnosticStatus.OK,
+         'rearm_refused': DiagnosticStatus.WARN}
+STATE = {ARMED: 'armed', 1: 'stopped', ESTOPPED: 'emergency stop'}
+
+
+class SafetyNode(Node):
+
+    def __init__(self):
+        super().__init__('safety')
+        self.params = StageParameters(self, SafetyParams)
+        self.sup = Supervisor(self.params.config)
+        self.frozen = FrozenRun()
+        self.joiner = Joiner(exact=('current', 'voltage', 'forces', 'load', 'cop'),
+                             hold=('joints',))
+        self.gate = LoopGate()
+        self.last = None          # (stamp, command, torso, hip, hip rate) of the last sample
+        self.last_arrival = None  # node clock at the last sample
+        self.published = 0        # stamp of the last command published
+        self.reported = 0         # events already on /diagnostics
+        self.command_pub = self.create_publisher(Vector3Stamped, C.SAFETY_COMMAND, STREAM_QOS)
+        self.diag_pub = self.create_publisher(DiagnosticArray, C.DIAGNOSTICS, COMMAND_QOS)
+        sub = self.create_subscription
+        sub(Vector3Stamped, C.CURRENT_COMMAND,
+            lambda m: self.on_input('current', m, m.vector.x), STREAM_QOS)
+        sub(PointCloud2, C.INSOLE_VOLTAGE, lambda m: self.on_input(
+            'voltage', m, cloud_columns(m, C.VOLTAGE_POINT_FIELDS)[:, 3]), STREAM_QOS)
+        sub(PointCloud2, C.INSOLE_FORCES, lambda m: self.on_input(
+            'forces', m, cloud_columns(m, ('force', 'saturated'))), STREAM_QOS)
+        sub(WrenchStamped, C.INSOLE_LOAD,
+            lambda m: self.on_input('load', m, m.wrench.force.z), STREAM_QOS)
+        sub(PointStamped, C.INSOLE_COP, lambda m: self.on_input('cop', m, m.point.x), STREAM_QOS)
+        sub(JointState, C.JOINT_STATES, self.on_joints, STREAM_QOS)
+        sub(Vector3Stamped, C.MOTOR_ELECTRICAL, self.on_electrical, STREAM_QOS)
+        sub(Bool, C.ESTOP, self.on_estop, COMMAND_QOS)
+        self.create_service(Trigger, C.REARM_SERVICE, self.on_rearm)
+        p = self.params.config
+        self.create_timer(max(p.stale_timeout_s / 2.0, p.sample_period_s), self.watchdog)
+        self.create_timer(1.0, self.heartbeat)
+
+    # --- inputs -----------------------------------------------------------------------------
+
+    def on_input(self, key, msg, value):
+        self.judge(self.joiner.add(key, stamp_ns(msg), value))
+
+    def on_joints(self, msg):
+        (hip, torso), (hip_rate, _) = joint_values(msg, C.DEVICE_JOINTS)
+        t = stamp_ns(msg)
+        self.judge(self.joiner.add('joints', t, (t, hip, torso, hip_rate)))
+
+    def on_electrical(self, msg):
+        v = msg.vector
+        self.act(self.gate.measurement(stamp_ns(msg), (v.x, v.y, v.z)))
+
+    def judge(self, samples):
+        for t, s in samples:
+            self.act(self.gate.setpoint(t, s))
+
+    # --- the supervisor ---------------------------------------------------------------------
+
+    def act(self, released):
+        p = self.params.config
+        for t, s, measured in released:
+            joint_t, hip, torso, hip_rate = s['joints']
+            force, saturated = s['forces'][:, 0], s['forces'][:, 1] > 0.5
+            volts = np.asarray(s['voltage'], dtype=float)
+            faults = int(reading_faults(
+                p, voltage_v=volts[None, :], force_n=force[None, :], saturated=saturated[None, :],
+                total_force_n=[s['load']], cop_m=[s['cop']], torso_rad=[torso], hip_rad=[hip],
+                hip_rate_rad_s=[hip_rate], insole_age_s=[0.0],
+                joints_age_s=[(t - joint_t) * 1e-9],
+                frozen=frozen_flags(volts[None, :], p, self.frozen))[0])
+            self.last = (t, s['current'], torso, hip, hip_rate)
+            self.last_arrival = self.get_clock().now()
+            self.step(t, s['current'], faults, torso, hip, hip_rate,
+                      measured if measured is not None else (0.0, 0.0, 0.0))
+
+    def step(self, t, command, faults, torso, hip, hip_rate, measured):
+        current = self.sup.step(t, command, faults, torso, *measured)
+        self.command_pub.publish(vector(t, C.HIP_FRAME, x=current, y=hip_rate, z=hip))
+        self.published = t
+        self.report(t)
+
+    def watchdog(self):
+        """No sample for stale_timeout_s: keep stepping, with the inputs marked stale."""
+        if self.last is None:
+            return
+        p = self.params.config
+        silent_s = (self.get_clock().now() - self.last_arrival).nanoseconds * 1e-9
+        if silent_s <= p.stale_timeout_s:
+            return
+        t0, command, torso, hip, hip_rate = self.last
+        period_ns = int(round(p.sample_period_s * 1e9))
+        due = t0 + int(silent_s * 1e9)
+        limit = t0 + int(math.ceil((p.zero_within_s + 0.01) / p.sample_period_s)) * period_ns
+        t = self.published
+        while t + period_ns <= min(due, limit):  # stop once the ramp has surely reached zero
+            t += period_ns
+            self.step(t, command, int(Fault.STALE_INPUT), torso, hip, hip_rate,
+                      (self.sup.current_a, 0.0, 0.0))
+
+    def on_estop(self, msg):
+        if msg.data:
+            t = self.last[0] if self.last else 0
+            self.sup.estop(t, 'emergency stop on ' + C.ESTOP)
+            self.get_logger().error('EMERGENCY STOP: ramping the motor current to zero')
+            self.report(t)
+
+    def on_rearm(self, request, response):
+        t = self.last[0] if self.last else 0
+        response.success, response.message = self.sup.rearm(t, 'deliberate re-arm (service)')
+        log = self.get_logger().warning if not response.success else self.get_logger().info
+        log(f're-arm {"accepted" if response.success else "refused"}: {response.message}')
+        self.report(t)
+        return response
+
+    # --- diagnostics ------------------------------------------------------------------------
+
+    def report(self, t):
+        for e in self.sup.events[self.reported:]:
+            self.diag_pub.publish(self.status(t, LEVEL[e.kind], e.message,
+                                              event=e.kind, faults=','.join(fault_names(e.faults)),
+                                              stamp_ns=e.stamp_ns))
+            if e.kind == 'trip':
+                self.get_logger().error(f'trip: {e.message}')
+        self.reported = len(self.sup.events)
+
+    def heartbeat(self):
+        state = self.sup.state
+        level = DiagnosticStatus.OK if state == ARMED else DiagnosticStatus.ERROR
+        self.diag_pub.publish(self.status(self.last[0] if self.last else 0, level,
+                                          STATE[state], state=STATE[state],
+                                          latched=','.join(fault_names(self.sup.latched))))
+
+    def status(self, t, level, message, **values):
+        return DiagnosticArray(header=header(t, ''), status=[DiagnosticStatus(
+            level=level, name=C.SAFETY_STATUS_NAME, message=message, hardware_id=C.HIP_FRAME,
+            values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])])
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = SafetyNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

@@ -1,0 +1,136 @@
+"""The safety node under real rclpy: the supervisor's numbers, its watchdog, e-stop and re-arm."""
+
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip(
+    'rclpy', reason='rclpy (ROS 2 Jazzy) is not installed here: node tests need the real rclpy')
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from sensor_msgs.msg import JointState, PointCloud2  # noqa: E402
+from std_msgs.msg import Bool  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from ergoskel_common import contract as C  # noqa: E402
+from ergoskel_common.ros_io import cloud, joint_state, point, stamp_ns, vector, wrench  # noqa
+from ergoskel_common.ros_testing import Probe  # noqa: E402
+from ergoskel_control.safety import SafetyParams  # noqa: E402
+from ergoskel_control.safety_node import SafetyNode  # noqa: E402
+
+MS = 1_000_000
+X = (0.035, 0.115, 0.175, 0.235)
+
+
+@pytest.fixture
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+@pytest.fixture
+def rig(ros):
+    node = SafetyNode()
+    probe = Probe(node, {C.SAFETY_COMMAND: Vector3Stamped, C.DIAGNOSTICS: DiagnosticArray},
+                  {C.CURRENT_COMMAND: Vector3Stamped, C.INSOLE_VOLTAGE: PointCloud2,
+                   C.INSOLE_FORCES: PointCloud2, C.INSOLE_LOAD: WrenchStamped,
+                   C.INSOLE_COP: PointStamped, C.JOINT_STATES: JointState,
+                   C.MOTOR_ELECTRICAL: Vector3Stamped, C.ESTOP: Bool})
+    yield node, probe
+    probe.close()
+
+
+def sample(probe, k, current_a, torso=0.6, volts=1.0, hip_rate=1.0):
+    t = k * MS
+    v = np.full(4, volts) + 0.001 * k  # a live sensor is never bit-identical twice
+    probe.publish(C.JOINT_STATES, joint_state(t, C.HIP_FRAME, C.DEVICE_JOINTS, [0.7, torso],
+                                              [hip_rate, 0.0]))
+    zeros = np.zeros(4)
+    probe.publish(C.INSOLE_VOLTAGE, cloud(t, C.INSOLE_FRAME, C.VOLTAGE_POINT_FIELDS,
+                                          np.column_stack([X, zeros, zeros, v])))
+    probe.publish(C.INSOLE_FORCES, cloud(t, C.INSOLE_FRAME, C.FORCE_POINT_FIELDS,
+                                         np.column_stack([X, zeros, zeros, 70.0 * v, zeros])))
+    probe.publish(C.INSOLE_LOAD, wrench(t, C.INSOLE_FRAME, force_z=440.0))
+    probe.publish(C.INSOLE_COP, point(t, C.INSOLE_FRAME, x=0.12))
+    probe.publish(C.CURRENT_COMMAND, vector(t, C.HIP_FRAME, x=current_a))
+
+
+def answer(probe, k, current_a):
+    probe.publish(C.MOTOR_ELECTRICAL, vector(k * MS, C.HIP_FRAME, x=current_a, y=10.0, z=60.0))
+
+
+def test_commands_pass_rate_limited_with_the_hip_motion(rig):
+    node, probe = rig
+    rate_step = SafetyParams().rate_a_per_s * 1e-3
+    got = []
+    for k in range(1, 4):
+        sample(probe, k, 5.0)
+        msg = probe.wait_for(C.SAFETY_COMMAND, k)[k - 1]
+        got.append(msg.vector.x)
+        assert stamp_ns(msg) == k * MS and msg.vector.y == 1.0 and msg.vector.z == 0.7
+        answer(probe, k, msg.vector.x)
+    np.testing.assert_allclose(got, [rate_step, 2 * rate_step, 3 * rate_step], rtol=1e-12)
+
+
+def test_a_saturated_sensor_trips_and_says_so_on_diagnostics(rig):
+    node, probe = rig
+    sample(probe, 1, 5.0, volts=4.5)                      # above the 4 V full scale
+    assert probe.wait_for(C.SAFETY_COMMAND, 1)[0].vector.x == 0.0
+    probe.spin_until(lambda: any(s.level == DiagnosticStatus.ERROR and 'saturated' in s.message
+                                 for m in probe.got[C.DIAGNOSTICS] for s in m.status))
+
+
+def test_the_watchdog_ramps_to_zero_when_samples_stop(rig):
+    node, probe = rig
+    for k in range(1, 60):                                 # ramp up to about 10 A
+        sample(probe, k, 20.0)
+        answer(probe, k, probe.wait_for(C.SAFETY_COMMAND, k)[k - 1].vector.x)
+    peak = probe.got[C.SAFETY_COMMAND][-1].vector.x
+    assert peak > 10.0
+    p = SafetyParams()
+    end = time.monotonic() + 2.0
+    probe.spin_until(lambda: probe.got[C.SAFETY_COMMAND][-1].vector.x == 0.0, timeout_s=3.0)
+    assert time.monotonic() < end
+    cmds = probe.got[C.SAFETY_COMMAND][59:]
+    stamps = [stamp_ns(m) for m in cmds]
+    assert stamps == list(range(60 * MS, 60 * MS + len(cmds) * MS, MS))   # one per period
+    steps = -np.diff([peak] + [m.vector.x for m in cmds])
+    assert np.all(steps <= p.stop_rate_a_per_s * 1e-3 + 1e-9)
+    assert node.sup.latched and 'stale_input' in [
+        kv.value for m in probe.got[C.DIAGNOSTICS] for s in m.status for kv in s.values
+        if kv.key == 'faults']
+
+
+def test_estop_latches_and_rearm_needs_an_upright_wearer(rig):
+    node, probe = rig
+    client = probe.probe.create_client(Trigger, C.REARM_SERVICE)
+    assert client.wait_for_service(timeout_sec=5.0)
+
+    def rearm():
+        future = client.call_async(Trigger.Request())
+        probe.spin_until(future.done)
+        return future.result()
+
+    sample(probe, 1, 2.0)
+    answer(probe, 1, probe.wait_for(C.SAFETY_COMMAND, 1)[0].vector.x)
+    probe.publish(C.ESTOP, Bool(data=True))
+    probe.spin_until(lambda: node.sup.latched)
+    sample(probe, 2, 2.0)
+    assert probe.wait_for(C.SAFETY_COMMAND, 2)[1].vector.x < probe.got[C.SAFETY_COMMAND][0].vector.x
+    answer(probe, 2, 0.0)
+    result = rearm()
+    assert not result.success and 'upright' in result.message
+    sample(probe, 3, 0.0, torso=0.0)
+    probe.wait_for(C.SAFETY_COMMAND, 3)
+    result = rearm()
+    assert result.success and node.sup.state == 0
+
+
+def test_safety_limits_are_read_only(rig):
+    node, _ = rig
+    assert not node.set_parameters([Parameter('max_current_a', value=50.0)])[0].successful
+    assert node.sup.params.max_current_a == 12.0

@@ -30,13 +30,13 @@ cop:
 hd:
   ros__parameters:
     # beta_1, weight of the insole total force [m/N, range [-1, 1]]
-    beta_force_m_per_n: 3.8339e-06
+    beta_force_m_per_n: 3.2937e-06
     # beta_2, weight of the insole COP along the sole [m/m, range [-100, 100]]
-    beta_cop: -0.17563
+    beta_cop: -0.18608
     # beta_3, weight of the torso flexion from vertical [m/rad, range [-10, 10]]
-    beta_torso_m_per_rad: 0.33808
+    beta_torso_m_per_rad: 0.33822
     # epsilon, regression intercept [m, range [-10, 10]]
-    epsilon_m: 0.040131
+    epsilon_m: 0.041534
 
 required_torque:
   ros__parameters:

@@ -19,6 +19,7 @@ L5S1_FRAME = 'l5s1'
 # PointCloud2 fields, all FLOAT64, one point per sensor.
 VOLTAGE_POINT_FIELDS = ('x', 'y', 'z', 'voltage')
 FORCE_POINT_FIELDS = ('x', 'y', 'z', 'force', 'saturated')
+APPLIED_POINT_FIELDS = ('x', 'y', 'z', 'force')
 
 # Inputs.
 MARKER_TOPIC = '/mocap/markers/{}'
@@ -26,6 +27,7 @@ FORCEPLATE_WRENCH = '/forceplate/wrench'
 FORCEPLATE_COP = '/forceplate/cop'
 INSOLE_VOLTAGE = '/insole/right/voltage'
 JOINT_STATES = '/exo/joint_states'
+APPLIED_FORCES = '/calibration/applied_forces'  # the sensor-sweep bench's dynamometer
 
 # Safety inputs: the user's emergency stop (std_msgs/Bool, true = stop) and re-arm
 # (std_srvs/Trigger service).

@@ -29,16 +29,16 @@ class HdParams:
     """HD regression coefficients (ROS node name ``hd``)."""
 
     beta_force_m_per_n: float = param(
-        3.8339e-06, unit='m/N', low=-1.0, high=1.0,
+        3.2937e-06, unit='m/N', low=-1.0, high=1.0,
         doc='beta_1, weight of the insole total force')
     beta_cop: float = param(
-        -0.17563, unit='m/m', low=-100.0, high=100.0,
+        -0.18608, unit='m/m', low=-100.0, high=100.0,
         doc='beta_2, weight of the insole COP along the sole')
     beta_torso_m_per_rad: float = param(
-        0.33808, unit='m/rad', low=-10.0, high=10.0,
+        0.33822, unit='m/rad', low=-10.0, high=10.0,
         doc='beta_3, weight of the torso flexion from vertical')
     epsilon_m: float = param(
-        0.040131, unit='m', low=-10.0, high=10.0, doc='epsilon, regression intercept')
+        0.041534, unit='m', low=-10.0, high=10.0, doc='epsilon, regression intercept')
 
 
 def hd_m(total_force_n, cop_m, torso_flexion_rad, p: HdParams):

@@ -14,11 +14,22 @@ From the motion it records, at ``rate_hz``:
   accelerations (Newton's second law, each foot carrying half; segment
   rotational inertia is neglected), and its COP from the moment balance about
   the plate origin;
-* the insole: the foot load spread over the sole by a two-lobe (heel and
-  forefoot) pressure model whose COP is the plate's, read by four sensors
-  through the weights and offset of the seed's Tables 4-5 and each sensor's
-  own voltage curve, with noise, 12-bit quantisation and saturation;
+* the insole: the foot load less the offset no sensor sees, shared among the
+  four sensors by a pressure lobe that rolls along the sole with the plate's
+  COP: each sensor's share of the load, times its COP weight, follows a
+  Gaussian lobe over the sensor positions whose mean is the plate COP, so
+  that Eq. 8 with the true weights gives the plate COP back wherever the
+  sensors can see it (between the heel and the hallux sensor). Each sensor
+  reads its force through its own voltage curve, with noise, 12-bit
+  quantisation and saturation;
 * the device's encoders: hip flexion and torso flexion with their rates.
+
+Besides lifts, two calibration trials, as the seed calibrated its insole:
+``weight_shift`` (standing on the plate, swaying slowly heel to toe, so the
+COP sweeps the sole) and :func:`sweep_trial`, a bench test that presses a
+dynamometer on each sensor in turn from 0 to 150 lbf and back. The true
+sensor gains, COP weights and force offset a trial is made with are part of
+its spec, so a calibration can be checked against them.
 
 Everything is deterministic for a given ``seed``.
 """
@@ -50,7 +61,11 @@ ANKLE_H, SHANK_L, THIGH_L, TRUNK_L, ARM_L, FOOT_L = 0.039, 0.246, 0.245, 0.288, 
 HEEL_BEHIND_ANKLE = 0.2             # share of foot length behind the ankle
 
 # Deepest pose of each posture: torso flexion and thigh flexion from vertical (deg).
-POSTURES = {'stoop': (80.0, 15.0), 'semi_squat': (55.0, 45.0), 'squat': (40.0, 80.0)}
+POSTURES = {'stoop': (80.0, 15.0), 'semi_squat': (55.0, 45.0), 'squat': (40.0, 80.0),
+            'weight_shift': (0.0, 0.0)}
+LIFTS = ('stoop', 'semi_squat', 'squat')
+SWAY_AMPLITUDE_M = 0.05  # the weight shift's COM sway about BALANCE_COM_Y: heel to forefoot
+SWAY_PERIOD_S = 5.0
 BALANCE_COM_Y = 0.05  # m ahead of the ankle: where a standing lifter keeps the COM
 
 SENSOR_GAINS = (0.97, 1.03, 1.00, 0.95)   # the bundled sensors' spread about nominal
@@ -65,14 +80,19 @@ def sensor_voltage_v(force_n, gain):
 
 @dataclasses.dataclass(frozen=True)
 class LiftSpec:
-    posture: str = 'stoop'
+    posture: str = 'stoop'          # or 'weight_shift': standing, swaying heel to toe
     body_mass_kg: float = 78.0
     height_m: float = 1.75
     load_kg: float = 10.0
-    lift_duration_s: float = 1.2   # one upright <-> deepest transition
+    lift_duration_s: float = 1.2   # one upright <-> deepest transition (a sway cycle's half)
     repetitions: int = 1
     rate_hz: float = 1000.0
     seed: int = 0
+    # The insole as built: each sensor's gain about the nominal curve, the COP weights and
+    # the force offset it really has (defaults: the bundled insole, the seed's Tables 4-5).
+    sensor_gains: tuple = SENSOR_GAINS
+    cop_weights: tuple = CopParams().weights
+    force_offset_n: float = InsoleParams().force_offset_n
 
 
 def _min_jerk(u):
@@ -83,6 +103,9 @@ def _min_jerk(u):
 def _schedule(spec: LiftSpec):
     """Time [s], flexion progress s in [0, 1] and load-in-hand share h in [0, 1]."""
     d = spec.lift_duration_s
+    if spec.posture == 'weight_shift':
+        n = int(round((1.6 + spec.repetitions * SWAY_PERIOD_S) * spec.rate_hz))
+        return np.arange(n) / spec.rate_hz, np.zeros(n), np.zeros(n)
     # (duration, s from, s to, h from, h to): down empty, grasp, lift, hold, lower, release, up.
     phases = [(0.8, 0, 0, 0, 0)]
     for _ in range(spec.repetitions):
@@ -117,6 +140,12 @@ def simulate(spec: LiftSpec) -> dict:
     t, s, hold = _schedule(spec)
     torso_max, thigh_max = (math.radians(a) for a in POSTURES[spec.posture])
     theta, beta = torso_max * s, thigh_max * s
+    com_target = np.full_like(t, BALANCE_COM_Y)
+    if spec.posture == 'weight_shift':  # heel to toe and back after 0.8 s still, no jerk
+        u = np.clip((t - 0.8) / (spec.repetitions * SWAY_PERIOD_S), 0.0, 1.0)
+        fade = _min_jerk(np.minimum(u, 1.0 - u) * spec.repetitions * SWAY_PERIOD_S / 0.5)
+        com_target = com_target + SWAY_AMPLITUDE_M * fade * np.sin(
+            2 * math.pi * spec.repetitions * u)
 
     # Joint centres (y anterior, z up), ankle over the plate origin. The shank lean phi is
     # what the lifter uses to keep the whole-body COM (load included) over the mid-foot:
@@ -132,7 +161,7 @@ def simulate(spec: LiftSpec) -> dict:
     m_total = m_above + 2 * (SHANK_M + FOOT_M) * M
     com0 = (sum(m * y for m, y in above) + 2 * FOOT_M * M * 0.05) / m_total
     reach = SHANK_L * H * (m_above + (1 - SHANK_COM) * 2 * SHANK_M * M) / m_total
-    phi = np.arcsin(np.clip((BALANCE_COM_Y - com0) / reach, -0.7, 0.7))
+    phi = np.arcsin(np.clip((com_target - com0) / reach, -0.7, 0.7))
     knee = ankle + SHANK_L * H * np.stack([np.sin(phi), np.cos(phi)], -1)
     hip = knee + THIGH_L * H * np.stack([-np.sin(beta), np.cos(beta)], -1)
     trunk_dir = np.stack([np.sin(theta), np.cos(theta)], -1)
@@ -167,27 +196,12 @@ def simulate(spec: LiftSpec) -> dict:
     cop_y = my / fz
     f_right, fy_right = 0.5 * fz, 0.5 * fy
 
-    # Insole: two-lobe pressure along the sole with the plate's COP, four regions, four sensors.
-    insole, cop_p = InsoleParams(), CopParams()
+    # Insole: alpha_i F_i follows a lobe over the sensor points with the plate's COP as mean.
     sole_x = cop_y - heel[0]  # COP in the insole frame
-    xs = np.linspace(0.0, FOOT_L * H, 200)
-    heel_lobe = np.exp(-0.5 * ((xs - 0.035) / 0.022) ** 2)
-    fore_lobe = np.exp(-0.5 * ((xs - 0.185) / 0.04) ** 2)
-    heel_lobe /= heel_lobe.sum()
-    fore_lobe /= fore_lobe.sum()
-    xh, xf = heel_lobe @ xs, fore_lobe @ xs
-    lam = np.clip((xf - sole_x) / (xf - xh), 0.0, 1.0)  # heel share of the load
-    sx = np.asarray(cop_p.sensor_x_m)
-    edges = np.concatenate([[-np.inf], 0.5 * (sx[1:] + sx[:-1]), [np.inf]])
-    region = np.stack([(xs >= edges[i]) & (xs < edges[i + 1]) for i in range(4)], -1)
-    share = lam[:, None] * (heel_lobe @ region) + (1 - lam[:, None]) * (fore_lobe @ region)
-    seen = share / np.asarray(cop_p.weights)
-    seen /= seen.sum(axis=1, keepdims=True)
-    sensor_f = (f_right - insole.force_offset_n)[:, None] * seen
-    volts = np.stack([sensor_voltage_v(sensor_f[:, i], g) for i, g in enumerate(SENSOR_GAINS)],
-                     -1)
-    volts = volts + rng.normal(0.0, 0.002, volts.shape)
-    volts = np.clip(np.round(volts / RAIL_V * 4095) * RAIL_V / 4095, 0.0, RAIL_V)
+    seen = _sensor_shares(sole_x, np.asarray(CopParams().sensor_x_m),
+                          np.asarray(spec.cop_weights))
+    sensor_f = (f_right - spec.force_offset_n)[:, None] * seen
+    volts = _read_sensors(sensor_f, spec.sensor_gains, rng)
 
     # Device encoders: 14-bit hip encoder, IMU torso angle; rates from the device's estimator.
     alpha = theta + beta
@@ -219,6 +233,79 @@ def simulate(spec: LiftSpec) -> dict:
     }
 
 
+LOBE_SIGMA_M = 0.05  # width of the pressure lobe over the sensors: about their spacing
+
+
+def _sensor_shares(cop_m, x_m, weights):
+    """Each sensor's share of the load, (n, 4), so that Eq. 8 with ``weights`` gives ``cop_m``.
+
+    The weighted shares are a Gaussian lobe over the sensor positions; its centre is found
+    by bisection so that their mean is the COP (clipped to what four points can show).
+    """
+    target = np.clip(cop_m, x_m[0] + 1e-4, x_m[-1] - 1e-4)
+    lo, hi = np.full_like(target, -0.5), np.full_like(target, 1.0)
+
+    def mean_of(c):
+        w = np.exp(-0.5 * ((x_m[None, :] - c[:, None]) / LOBE_SIGMA_M) ** 2)
+        return w, (w @ x_m) / w.sum(axis=1)
+
+    for _ in range(60):  # the lobe's mean rises with its centre
+        mid = 0.5 * (lo + hi)
+        below = mean_of(mid)[1] < target
+        lo, hi = np.where(below, mid, lo), np.where(below, hi, mid)
+    lobe = mean_of(0.5 * (lo + hi))[0]
+    share = lobe / weights[None, :]
+    return share / share.sum(axis=1, keepdims=True)
+
+
+def _read_sensors(force_n, gains, rng):
+    """Amplifier outputs [V] of the four sensors: curve, 2 mV noise, 12-bit ADC, rail."""
+    volts = np.stack([sensor_voltage_v(force_n[:, i], g) for i, g in enumerate(gains)], -1)
+    volts = volts + rng.normal(0.0, 0.002, volts.shape)
+    return np.clip(np.round(volts / RAIL_V * 4095) * RAIL_V / 4095, 0.0, RAIL_V)
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepSpec:
+    """The bench sweep: a dynamometer on each sensor in turn, 0 -> peak -> 0."""
+
+    peak_force_n: float = 667.23       # 150 lbf, the seed's sweep and the sensor rating
+    ramp_s: float = 3.0                # up, and again down
+    rate_hz: float = 100.0             # a slow bench test: 100 Hz shows all of it
+    sensor_gains: tuple = SENSOR_GAINS
+    seed: int = 0
+
+
+def sweep_trial(spec: SweepSpec) -> dict:
+    """Time [s], the force applied to each sensor [N] and the voltages read, sensor by sensor."""
+    rng = np.random.default_rng(spec.seed)
+    per = int(round((2 * spec.ramp_s + 1.0) * spec.rate_hz))  # 0.5 s unloaded either side
+    tt = np.arange(per) / spec.rate_hz
+    tri = np.clip(np.minimum(tt - 0.5, 2 * spec.ramp_s + 0.5 - tt) / spec.ramp_s, 0.0, 1.0)
+    applied = np.zeros((4 * per, 4))
+    for i in range(4):
+        applied[i * per:(i + 1) * per, i] = spec.peak_force_n * tri
+    t = np.arange(4 * per) / spec.rate_hz
+    return {'t_s': t, 'applied_force_n': applied,
+            'voltage_v': _read_sensors(applied, spec.sensor_gains, rng)}
+
+
+def write_sweep(path, spec: SweepSpec) -> dict:
+    """Record :func:`sweep_trial` as a bag: the insole voltages and the applied forces."""
+    from .bagio import write_bag
+
+    trial = sweep_trial(spec)
+    n = trial['t_s'].size
+    stamps = START_TIME_NS + np.round(trial['t_s'] * 1e9).astype(np.int64)
+    sx = CopParams().sensor_x_m
+    xs = {f'x{i}': np.full(n, sx[i]) for i in range(T.SENSOR_COUNT)}
+    volt = {f'voltage{i}': trial['voltage_v'][:, i] for i in range(T.SENSOR_COUNT)}
+    force = {f'force{i}': trial['applied_force_n'][:, i] for i in range(T.SENSOR_COUNT)}
+    write_bag(path, stamps, [(T.INSOLE_VOLTAGE, {**volt, **xs}, None),
+                             (T.APPLIED_FORCES, {**force, **xs}, None)])
+    return trial
+
+
 def write_trial(path, spec: LiftSpec) -> dict:
     """Simulate ``spec`` and record it as a rosbag2 MCAP bag at ``path``; returns the trial."""
     from .bagio import write_bag
@@ -241,3 +328,39 @@ def write_trial(path, spec: LiftSpec) -> dict:
     streams.append((T.JOINT_STATES, {k: trial[k] for k in T.JOINT_STATES.fields}))
     write_bag(path, stamps, [(topic, signals, None) for topic, signals in streams])
     return trial
+
+
+# The trials bundled in bags/ (bags/README.md), each regenerated bit for bit by
+# `ergoskel library bags`. Lifts are at the seed's 1 kHz; the slow calibration trials at
+# 100 Hz, which shows all of their motion and keeps the folder small.
+LIBRARY = {
+    'stoop_10kg': LiftSpec(),
+    'semi_squat_5kg': LiftSpec(posture='semi_squat', load_kg=5.0, seed=1),
+    'squat_15kg': LiftSpec(posture='squat', load_kg=15.0, seed=2),
+    'weight_shift': LiftSpec(posture='weight_shift', load_kg=0.0, rate_hz=100.0,
+                             repetitions=2, seed=3),
+    'sensor_sweep': SweepSpec(seed=4),
+}
+
+
+def write_library(folder) -> list[str]:
+    """(Re)write every bag of :data:`LIBRARY` into ``folder``; other files are left alone.
+
+    Each bag is written beside its place and swapped in only once complete.
+    """
+    import shutil
+    from pathlib import Path
+
+    from .bagio import atomic_dir
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    for name, spec in LIBRARY.items():
+        with atomic_dir(folder / f'.{name}.new') as tmp:
+            (write_sweep if isinstance(spec, SweepSpec) else write_trial)(tmp / name, spec)
+        new = folder / f'.{name}.new' / name
+        if (folder / name).exists():
+            shutil.rmtree(folder / name)
+        new.rename(folder / name)
+        (folder / f'.{name}.new').rmdir()
+    return list(LIBRARY)

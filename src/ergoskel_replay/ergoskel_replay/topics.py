@@ -137,6 +137,12 @@ JOINT_STATES = JointTopic(
     'device encoders: hip flexion (thigh cuff to back plate) and torso flexion from vertical '
     '(back-plate IMU), rad and rad/s', joints=C.DEVICE_JOINTS)
 
+APPLIED_FORCES = CloudTopic(
+    C.APPLIED_FORCES, POINT_CLOUD2, C.INSOLE_FRAME,
+    {**_cloud_fields(C.APPLIED_POINT_FIELDS, ('force', 'x'))},
+    'calibration bench: the dynamometer force pressed on each sensor, N',
+    point_fields=C.APPLIED_POINT_FIELDS)
+
 INPUT_TOPICS = (*MARKER_TOPICS.values(), FORCEPLATE_WRENCH, FORCEPLATE_COP, INSOLE_VOLTAGE,
                 JOINT_STATES)
 REQUIRED_INPUTS = (INSOLE_VOLTAGE, JOINT_STATES)

@@ -1,5 +1,7 @@
 """The lift generator's physics and its sensors."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from numpy.polynomial import polynomial as P
@@ -11,7 +13,7 @@ from ergoskel_replay.bagio import read_topics
 from ergoskel_sensing.insole import InsoleParams
 
 
-@pytest.fixture(scope='module', params=sorted(synth.POSTURES))
+@pytest.fixture(scope='module', params=synth.LIFTS)
 def trial(request):
     return synth.simulate(synth.LiftSpec(posture=request.param))
 
@@ -73,3 +75,48 @@ def test_bundled_bag_is_what_the_generator_makes(tmp_path, stoop_bag):
         for sig, values in cols.items():
             np.testing.assert_allclose(values, b[name][sig], rtol=0, atol=1e-6,
                                        err_msg=f'{name} {sig}')
+
+
+def test_eq8_with_the_true_weights_gives_the_plate_cop():
+    x = np.array([0.035, 0.115, 0.175, 0.235])
+    w = np.array([2.0, 4.0, 3.0, 1.5])
+    cop = np.linspace(0.04, 0.23, 50)
+    share = synth._sensor_shares(cop, x, w)
+    np.testing.assert_allclose(share.sum(axis=1), 1.0)
+    np.testing.assert_allclose((share * w) @ x / (share * w).sum(axis=1), cop, atol=1e-9)
+
+
+def test_the_weight_shift_sweeps_the_sole_standing_still():
+    tr = synth.simulate(synth.LiftSpec(posture='weight_shift', load_kg=0.0, rate_hz=100.0,
+                                       repetitions=2))
+    sole = tr['true']['cop_insole_m']
+    assert np.ptp(sole) > 0.12                             # heel sensor to metatarsal heads
+    assert np.all(tr['true']['torso_flexion_rad'] == 0.0)
+    # Slow sway: the plate weighs half the body within 2 %.
+    assert tr['grf_n'][:, 2] == pytest.approx(0.5 * 78.0 * 9.81, rel=0.02)
+
+
+def test_the_sweep_presses_each_sensor_alone_to_150_lbf():
+    tr = synth.sweep_trial(synth.SweepSpec())
+    f = tr['applied_force_n']
+    assert np.all(np.count_nonzero(f, axis=1) <= 1)
+    np.testing.assert_allclose(f.max(axis=0), 667.23, rtol=1e-3)
+    peak = np.argmax(f, axis=0)
+    v_at_peak = tr['voltage_v'][peak]                      # row i: sensor i at its peak
+    assert np.all(np.diag(v_at_peak) > 3.8)
+    assert np.all(v_at_peak[~np.eye(4, dtype=bool)] < 0.01)
+
+
+@pytest.mark.parametrize('name', sorted(synth.LIBRARY))
+def test_every_library_bag_is_what_the_generator_makes(tmp_path, name):
+    spec = synth.LIBRARY[name]
+    write = synth.write_sweep if isinstance(spec, synth.SweepSpec) else synth.write_trial
+    write(tmp_path / name, spec)
+    topics = ((T.INSOLE_VOLTAGE, T.APPLIED_FORCES) if isinstance(spec, synth.SweepSpec)
+              else T.INPUT_TOPICS)
+    a = read_topics(tmp_path / name, topics)
+    b = read_topics(Path(__file__).resolve().parents[3] / 'bags' / name, topics)
+    for topic, cols in a.items():
+        for sig, values in cols.items():
+            np.testing.assert_allclose(values, b[topic][sig], rtol=0, atol=1e-6,
+                                       err_msg=f'{name} {topic} {sig}')

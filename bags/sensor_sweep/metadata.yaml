@@ -1,0 +1,38 @@
+rosbag2_bagfile_information:
+  compression_format: ''
+  compression_mode: ''
+  custom_data: null
+  duration:
+    nanoseconds: 27990000000
+  files:
+  - duration:
+      nanoseconds: 27990000000
+    message_count: 5600
+    path: sensor_sweep.mcap
+    starting_time:
+      nanoseconds_since_epoch: 1767225600000000000
+  message_count: 5600
+  relative_file_paths:
+  - sensor_sweep.mcap
+  ros_distro: rosbags
+  starting_time:
+    nanoseconds_since_epoch: 1767225600000000000
+  storage_identifier: mcap
+  topics_with_message_count:
+  - message_count: 2800
+    topic_metadata:
+      name: /insole/right/voltage
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+  - message_count: 2800
+    topic_metadata:
+      name: /calibration/applied_forces
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: sensor_msgs/msg/PointCloud2
+      type_description_hash: 
+        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+  version: 9

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ergoskel_common.params import infos
 
-from .graph import NODE_PARAMS
+from .graph import NODE_PARAMS, GraphParams
 
 
 def _yaml_value(value) -> str:
@@ -19,17 +19,23 @@ def _yaml_value(value) -> str:
 
 def default_yaml() -> str:
     """Every node's parameters at their defaults, each with its unit, range and meaning."""
+    return params_yaml(GraphParams(), 'Made by `ergoskel params`')
+
+
+def params_yaml(params: GraphParams, made_by: str) -> str:
+    """A ROS 2 parameter file of ``params``, each value with its unit, range and meaning."""
     lines = ['# ergoskel parameters: one block per node (ros2 run/launch and ergoskel replay).',
-             '# Made by `ergoskel params`; units and ranges are enforced when loaded.', '']
+             f'# {made_by}; units and ranges are enforced when loaded.', '']
     for node, klass in NODE_PARAMS.items():
         lines += [f'{node}:', '  ros__parameters:']
+        values = getattr(params, node)
         for i in infos(klass):
             rng = ''
             if i.low is not None or i.high is not None:
                 rng = f', range [{i.low:g}, {i.high:g}]'
             ro = ', read-only' if i.read_only else ''
             lines.append(f'    # {i.doc} [{i.unit}{rng}{ro}]')
-            lines.append(f'    {i.name}: {_yaml_value(i.default)}')
+            lines.append(f'    {i.name}: {_yaml_value(getattr(values, i.name))}')
         lines.append('')
     return '\n'.join(lines)
 

@@ -3,7 +3,7 @@
 <package format="3">
   <name>ergoskel_replay</name>
   <version>0.1.0</version>
-  <description>The ergoskel graph without ROS: lift bags in, every signal, a summary and figures out; the lift generator.</description>
+  <description>The ergoskel graph without ROS: lift bags in, every signal, a summary and figures out; fault injection and the safety sweep; the lift generator, calibration, validation and the seed's experiments.</description>
   <maintainer email="dev@ergoskel.org">ergoskel developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -14,6 +14,8 @@
   <exec_depend>ergoskel_motor_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>

@@ -38,11 +38,93 @@ def _synth(args) -> int:
                     lift_duration_s=args.lift_duration_s, repetitions=args.repetitions,
                     rate_hz=args.rate_hz, seed=args.seed)
     out = Path(args.out)
-    with atomic_dir(out.parent / (out.name + '.synth')) as tmp:
+    staging = out.parent / f'.{out.name}.synth'
+    with atomic_dir(staging) as tmp:
         trial = write_trial(tmp / out.name, spec)
         (tmp / out.name).rename(out)
+    staging.rmdir()  # emptied by the rename: the bag is in place, whole
     print(f'wrote {out}: {spec.posture}, {spec.load_kg:g} kg, {trial["t_s"].size} samples '
           f'at {spec.rate_hz:g} Hz')
+    return 0
+
+
+def _c3d2bag(args) -> int:
+    from .c3d import convert, load_map
+
+    maps = load_map(args.marker_map) if args.marker_map else {}
+    report = convert(args.c3d, args.out, plate_index=args.plate, **maps)
+    print(f'wrote {args.out}: {report["frames"]} marker frames at {report["point_rate_hz"]:g} Hz, '
+          f'{report["analog_frames"]} analog samples at {report["analog_rate_hz"]:g} Hz, '
+          f'{report["messages_written"]} messages')
+    filled = {m: n for m, n in report['gaps_filled'].items() if n}
+    if filled:
+        print('gaps filled (frames): ' + ', '.join(f'{m} {n}' for m, n in filled.items()))
+    for w in report['warnings']:
+        print(f'warning: {w}')
+    return 0
+
+
+def _library(args) -> int:
+    from .synth import LIBRARY, write_library
+
+    names = write_library(args.folder)
+    print(f'wrote {len(names)} trials into {args.folder}/: {", ".join(names)}')
+    return 0
+
+
+def _calibrate(args) -> int:
+    from .calibrate import calibrate, format_report
+    from .config import params_yaml
+    from .graph import GraphParams
+
+    out = Path(args.out)
+    if out.exists():
+        raise BagError(f'{out}: exists; calibrate writes a new parameter file')
+    params, fit = calibrate(args.sweep, args.weight_shift, args.lifts,
+                            GraphParams.from_yaml(args.params), args.order)
+    print(format_report(fit))
+    made = ('Made by `ergoskel calibrate` from ' + ', '.join(
+        str(b) for b in [args.sweep, args.weight_shift, *args.lifts] if b))
+    tmp = out.with_name(f'.{out.name}.partial')
+    tmp.write_text(params_yaml(params, made))
+    tmp.replace(out)
+    print(f'wrote {out}')
+    return 0
+
+
+def _lift_bags(given) -> list[Path]:
+    """The bags named, or every lift bag in ./bags (those with device angles and markers)."""
+    from .synth import LIBRARY, LiftSpec, LIFTS
+
+    if given:
+        return [Path(b) for b in given]
+    return [Path('bags') / n for n, s in LIBRARY.items()
+            if isinstance(s, LiftSpec) and s.posture in LIFTS]
+
+
+def _validate(args) -> int:
+    from .graph import GraphParams
+    from .validate import validate
+
+    results = validate(_lift_bags(args.bags), args.out, GraphParams.from_yaml(args.params))
+    for a in results:
+        print(f'{a.name:>5}: bias {a.mean_diff:+.4g} {a.unit}, limits of agreement '
+              f'[{a.loa_low:.4g}, {a.loa_high:.4g}], RMSE {a.rmse:.4g} {a.unit} '
+              f'({a.percent_error:.1f} % of range), Spearman {a.spearman_rho:.3f}')
+    print(f'wrote {args.out}/report.md')
+    return 0
+
+
+def _experiments(args) -> int:
+    from .experiments import experiments
+    from .graph import GraphParams
+
+    rows = experiments(_lift_bags(args.bags), args.out, GraphParams.from_yaml(args.params))
+    for r in rows:
+        print(f'{r.bag:<16} {r.assist_percent:5.0f} %  command peak '
+              f'{r.peak_command_torque_nm:5.1f} N.m  RMSE {r.tracking_rmse_nm:.3f} N.m  '
+              f'current {r.peak_current_a:5.2f} A  BCF -{r.peak_bcf_reduction_percent:.1f} %')
+    print(f'wrote {args.out}/experiments.md')
     return 0
 
 
@@ -61,8 +143,7 @@ def _fault_sweep(args) -> int:
     from .fault_sweep import format_table, sweep
     from .graph import GraphParams
 
-    bags = [Path(b) for b in args.bags] or sorted(
-        p for p in Path('bags').iterdir() if (p / 'metadata.yaml').is_file())
+    bags = _lift_bags(args.bags)
     results = sweep(bags, GraphParams.from_yaml(args.params))
     print(format_table(results))
     return 1 if any(r.violations for r in results) else 0
@@ -92,7 +173,8 @@ def main(argv=None) -> int:
 
     p = sub.add_parser('synth', help='generate a lift trial bag from the sagittal lifter model')
     p.add_argument('out', help='bag folder to create')
-    p.add_argument('--posture', default='stoop', choices=('stoop', 'semi_squat', 'squat'))
+    p.add_argument('--posture', default='stoop',
+                   choices=('stoop', 'semi_squat', 'squat', 'weight_shift'))
     p.add_argument('--body-mass-kg', type=float, default=78.0)
     p.add_argument('--height-m', type=float, default=1.75)
     p.add_argument('--load-kg', type=float, default=10.0)
@@ -101,6 +183,45 @@ def main(argv=None) -> int:
     p.add_argument('--rate-hz', type=float, default=1000.0)
     p.add_argument('--seed', type=int, default=0)
     p.set_defaults(func=_synth)
+
+    p = sub.add_parser('c3d2bag', help='a Vicon C3D (markers, force plate, insole and angle '
+                                       'channels) into a lift bag')
+    p.add_argument('c3d', help='the C3D file (only read)')
+    p.add_argument('out', help='bag folder to create')
+    p.add_argument('--marker-map', help='YAML {markers: {RSHO: label, ...}, analogs: '
+                                        '{voltage0: label, ...}} for other label sets')
+    p.add_argument('--plate', type=int, default=0, help='force platform index (default 0)')
+    p.set_defaults(func=_c3d2bag)
+
+    p = sub.add_parser('library', help='regenerate the bundled trial library bit for bit')
+    p.add_argument('folder', help='where to write the trials (bags/ for the bundled set)')
+    p.set_defaults(func=_library)
+
+    p = sub.add_parser('calibrate', help='fit the insole constants and the HD regression; '
+                                         'write a parameter file')
+    p.add_argument('--sweep', help='sensor-sweep bag: the voltage-to-force polynomials')
+    p.add_argument('--weight-shift', help='weight-shift bag: the force offset and COP weights')
+    p.add_argument('--lifts', nargs='*', default=[], help='lift bags: the HD regression')
+    p.add_argument('--order', type=int, default=4, choices=(3, 4),
+                   help='polynomial order of the sensor curves (default 4)')
+    p.add_argument('--params', help='base parameter file (default: the defaults)')
+    p.add_argument('--out', required=True, help='parameter file to write (must not exist)')
+    p.set_defaults(func=_calibrate)
+
+    p = sub.add_parser('validate', help='insole force, COP and HD against force plate and '
+                                        'motion capture: Bland-Altman, Spearman, RMSE')
+    p.add_argument('bags', nargs='*', help='held-out trial bags (default: the lift bags in '
+                                           './bags)')
+    p.add_argument('--out', required=True, help='report folder; must not exist or be empty')
+    p.add_argument('--params', help='ROS 2 parameter YAML (e.g. from ergoskel calibrate)')
+    p.set_defaults(func=_validate)
+
+    p = sub.add_parser('experiments', help="the seed's experiments: every lift at 25-100 %% "
+                                           'assist, a table and figures')
+    p.add_argument('bags', nargs='*', help='lift bags (default: the lift bags in ./bags)')
+    p.add_argument('--out', required=True, help='report folder; must not exist or be empty')
+    p.add_argument('--params', help='ROS 2 parameter YAML')
+    p.set_defaults(func=_experiments)
 
     p = sub.add_parser('compare', help='compare a recording of the graph with a replay output bag')
     p.add_argument('recording', help='bag recorded from the live graph (ros2 bag record)')
@@ -112,7 +233,7 @@ def main(argv=None) -> int:
 
     p = sub.add_parser('fault-sweep', help='replay bags with every fault and check every '
                                            'safety guarantee on every sample')
-    p.add_argument('bags', nargs='*', help='bag folders (default: every bag in ./bags)')
+    p.add_argument('bags', nargs='*', help='bag folders (default: the lift bags in ./bags)')
     p.add_argument('--params', help='ROS 2 parameter YAML (the file the nodes read)')
     p.set_defaults(func=_fault_sweep)
 
@@ -123,7 +244,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         return args.func(args)
-    except (BagError, ParamError, FaultError) as exc:
+    except (BagError, ParamError, FaultError, ValueError) as exc:
         print(f'\nergoskel: error: {" ".join(str(exc).split())}', file=sys.stderr)  # one line
         return 2
 

@@ -20,7 +20,9 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import tempfile
+from concurrent.futures import ProcessPoolExecutor
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -163,25 +165,32 @@ def plan(bag: Path, params: GraphParams) -> list[tuple[str, ...]]:
     return sets
 
 
-def sweep(bags: Sequence[Path], params: GraphParams | None = None) -> list[RunResult]:
-    """Replay every bag with every fault set, write each output bag, check everything."""
+def _one_run(task: tuple[Path, tuple[str, ...], GraphParams]) -> RunResult:
+    """Replay one bag with one fault set, write its output bag, check everything."""
+    bag, texts, params = task
+    specs = [FaultSpec.parse(x) for x in texts]
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / 'out'
+        summary, sig, clean = replay_signals(bag, out, params, faults=specs,
+                                             with_figures=False)
+        p = params.with_sample_period(1.0 / summary['sample_rate_hz'])
+        found = violations(sig, clean, specs, p) + bag_violations(out, sig, p)
+        written = json.loads((out / 'summary.json').read_text())
+        if written['safety']['trips'] != sum(e.kind == 'trip' for e in sig['safety_events']):
+            found.append('summary.json disagrees with the run on the trips')
+    return RunResult(bag.name, texts, int(sig['stamp_ns'].size), found)
+
+
+def sweep(bags: Sequence[Path], params: GraphParams | None = None,
+          workers: int | None = None) -> list[RunResult]:
+    """Every bag with every fault set, the runs spread over ``workers`` processes (all cores)."""
     params = params or GraphParams()
-    results = []
-    for bag in bags:
-        for texts in plan(bag, params):
-            specs = [FaultSpec.parse(x) for x in texts]
-            with tempfile.TemporaryDirectory() as tmp:
-                out = Path(tmp) / 'out'
-                summary, sig, clean = replay_signals(bag, out, params, faults=specs,
-                                                     with_figures=False)
-                p = params.with_sample_period(1.0 / summary['sample_rate_hz'])
-                found = violations(sig, clean, specs, p) + bag_violations(out, sig, p)
-                written = json.loads((out / 'summary.json').read_text())
-                if written['safety']['trips'] != sum(e.kind == 'trip'
-                                                     for e in sig['safety_events']):
-                    found.append('summary.json disagrees with the run on the trips')
-            results.append(RunResult(bag.name, texts, int(sig['stamp_ns'].size), found))
-    return results
+    tasks = [(Path(bag), texts, params) for bag in bags for texts in plan(Path(bag), params)]
+    workers = workers or os.cpu_count() or 1
+    if workers == 1:
+        return [_one_run(t) for t in tasks]
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(_one_run, tasks))
 
 
 def format_table(results: Sequence[RunResult]) -> str:

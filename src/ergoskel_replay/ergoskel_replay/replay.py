@@ -13,7 +13,7 @@ from .graph import GraphParams, output_streams, run
 from .report import diagnostics, figures, summarize
 
 
-def _check_inputs(bag: Path, inputs: dict) -> float:
+def check_inputs(bag: Path, inputs: dict) -> float:
     """Refuse inputs the graph cannot honestly run on; return the sample period [s]."""
     for topic in T.REQUIRED_INPUTS:
         cols = inputs[topic.name]
@@ -55,7 +55,7 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
     bag, out = Path(bag), Path(out)
     params = params or GraphParams()
     inputs = read_topics(bag, T.REQUIRED_INPUTS, progress)
-    dt = _check_inputs(bag, inputs)
+    dt = check_inputs(bag, inputs)
     params = params.with_sample_period(dt)
     sensed, schedule = inject(inputs, faults, params)
     sig = run(sensed, params, schedule, plant_joints=inputs[T.JOINT_STATES.name])

@@ -105,14 +105,22 @@ def _safety_line(s: dict) -> str:
 
 def figures(sig: dict, out_dir: Path) -> list[Path]:
     """PNG figures: the seed's Figure 27 panels, and the estimation inputs."""
+    return [torque_figure(sig, out_dir / 'torque_current_speed.png'),
+            estimation_figure(sig, out_dir / 'estimation.png')]
+
+
+def _pyplot():
     import matplotlib
 
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
+    return plt
 
+
+def torque_figure(sig: dict, path: Path) -> Path:
+    """Torque, torque error, current and speed against time, as the seed's Figure 27."""
+    plt = _pyplot()
     t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
-    paths = []
-
     fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True, constrained_layout=True)
     ax[0].plot(t, sig['body_torque_nm'], label='required, tau_1', lw=1)
     ax[0].plot(t, sig['spring_torque_nm'], label='spring, tau_2', lw=1)
@@ -134,10 +142,15 @@ def figures(sig: dict, out_dir: Path) -> list[Path]:
     ax[3].set_ylabel('motor speed [rad/s]')
     ax[3].set_xlabel('time [s]')
     fig.suptitle('Torque, torque error, current and speed (cf. seed Figure 27)')
-    paths.append(out_dir / 'torque_current_speed.png')
-    fig.savefig(paths[-1], dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
+    return path
 
+
+def estimation_figure(sig: dict, path: Path) -> Path:
+    """Angles, insole forces, COP and HD, and BCF against time."""
+    plt = _pyplot()
+    t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
     fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True, constrained_layout=True)
     ax[0].plot(t, np.degrees(sig['torso_flexion_rad']), label='torso flexion', lw=1)
     ax[0].plot(t, np.degrees(sig['hip_flexion_rad']), label='hip flexion', lw=1)
@@ -158,7 +171,6 @@ def figures(sig: dict, out_dir: Path) -> list[Path]:
     ax[3].set_xlabel('time [s]')
     ax[3].legend(loc='upper right', fontsize=8)
     fig.suptitle('Estimation inputs and back compressive force')
-    paths.append(out_dir / 'estimation.png')
-    fig.savefig(paths[-1], dpi=110)
+    fig.savefig(path, dpi=110)
     plt.close(fig)
-    return paths
+    return path

@@ -18,15 +18,20 @@ from ergoskel_replay.fault_sweep import format_table, sweep, violations
 from ergoskel_replay.faults import FaultSpec, inject
 from ergoskel_replay.graph import GraphParams, run
 
+from ergoskel_replay.synth import LIBRARY, LIFTS, LiftSpec  # noqa: E402
+
 REPO = Path(__file__).resolve().parents[3]
-BAGS = sorted(p for p in (REPO / 'bags').iterdir() if (p / 'metadata.yaml').is_file())
+# Every bundled lift (the calibration trials are 100 Hz bench and standing tests, not a task
+# the motor assists).
+BAGS = [REPO / 'bags' / name for name, spec in LIBRARY.items()
+        if isinstance(spec, LiftSpec) and spec.posture in LIFTS]
 
 
 def test_every_fault_on_every_trial_breaks_no_guarantee(capsys):
     results = sweep(BAGS)
     with capsys.disabled():
         print('\n' + format_table(results))
-    assert len(results) >= 26 * len(BAGS)
+    assert len(BAGS) == 3 and len(results) == 26 * len(BAGS)
     assert [r for r in results if r.violations] == []
 
 
@@ -35,7 +40,7 @@ def clean():
     return read_topics(BAGS[0], T.REQUIRED_INPUTS)
 
 
-def faulted_run(clean, texts, params=None):
+def faulted_run(clean, texts, params=None):  # on the stoop lift
     params = (params or GraphParams()).with_sample_period(0.001)
     specs = [FaultSpec.parse(x) for x in texts]
     sensed, schedule = inject(clean, specs, params)

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -46,6 +49,28 @@ def replay(bag: str | Path, out: str | Path, params: GraphParams | None = None,
     return replay_signals(bag, out, params, progress, faults)[0]
 
 
+PLOTTED = ('stamp_ns', 'body_torque_nm', 'spring_torque_nm', 'command_torque_nm',
+           'joint_torque_nm', 'current_a', 'current_cmd_a', 'safety_state', 'motor_speed_rad_s',
+           'torso_flexion_rad', 'hip_flexion_rad', 'force_n', 'total_force_n', 'cop_m', 'hd_m',
+           'bcf_n', 'bcf_assisted_n')
+
+
+def _plotted(sig: dict) -> dict:
+    """The signals the figures draw (what goes to the figure process)."""
+    return {k: sig[k] for k in PLOTTED}
+
+
+@contextlib.contextmanager
+def _beside():
+    """A one-process pool forked from this one, or this process where fork is not offered."""
+    if 'fork' not in multiprocessing.get_all_start_methods():
+        with ThreadPoolExecutor(max_workers=1) as pool:  # matplotlib Agg is fine off-thread
+            yield pool
+        return
+    with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('fork')) as pool:
+        yield pool
+
+
 def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None = None,
                    progress: Progress | None = None, faults=(), with_figures: bool = True
                    ) -> tuple[dict, dict, dict]:
@@ -63,11 +88,14 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         raise BagError(f'{bag}: no insole sample comes after the first joint state')
     summary = summarize(sig, params)
     summary['faults_injected'] = [f.text for f in faults]
-    with atomic_dir(out) as tmp:
+    with atomic_dir(out) as tmp, _beside() as pool:
+        # The figures render in a second process while this one writes the bag: on two
+        # cores that hides the figures' second or so.
+        drawn = pool.submit(figures, _plotted(sig), tmp) if with_figures else None
         summary['messages_written'] = write_bag(tmp / 'bag', sig['stamp_ns'],
                                                 output_streams(sig, params),
                                                 diagnostics(sig), progress)
-        summary['figures'] = [p.name for p in figures(sig, tmp)] if with_figures else []
+        summary['figures'] = [p.name for p in drawn.result()] if drawn else []
         summary['input_bag'] = str(bag)
         (tmp / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
     return summary, sig, inputs

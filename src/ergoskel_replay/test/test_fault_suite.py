@@ -1,4 +1,4 @@
-"""The safety proof (issue: safety supervisor): every fault over every bundled trial, zero violations.
+"""The safety proof: every fault over every bundled lift, every sample checked, zero violations.
 
 The sweep and the guarantees it checks are in ergoskel_replay.fault_sweep;
 here it runs over every bag in bags/ and prints its table. The checker is

@@ -146,8 +146,10 @@ class SafetyNode(Node):
     def on_rearm(self, request, response):
         t = self.last[0] if self.last else 0
         response.success, response.message = self.sup.rearm(t, 'deliberate re-arm (service)')
-        log = self.get_logger().warning if not response.success else self.get_logger().info
-        log(f're-arm {"accepted" if response.success else "refused"}: {response.message}')
+        if response.success:  # rclpy wants one severity per logging call site
+            self.get_logger().info(f're-arm accepted: {response.message}')
+        else:
+            self.get_logger().warning(f're-arm refused: {response.message}')
         self.report(t)
         return response
 

@@ -44,7 +44,7 @@ def rig(ros):
     probe.close()
 
 
-def sample(probe, k, current_a, torso=0.6, volts=1.0, hip_rate=1.0):
+def sample(probe, k, current_a, torso=0.6, volts=1.0, hip_rate=1.0, saturated=0.0):
     t = k * MS
     v = np.full(4, volts) + 0.001 * k  # a live sensor is never bit-identical twice
     probe.publish(C.JOINT_STATES, joint_state(t, C.HIP_FRAME, C.DEVICE_JOINTS, [0.7, torso],
@@ -53,7 +53,8 @@ def sample(probe, k, current_a, torso=0.6, volts=1.0, hip_rate=1.0):
     probe.publish(C.INSOLE_VOLTAGE, cloud(t, C.INSOLE_FRAME, C.VOLTAGE_POINT_FIELDS,
                                           np.column_stack([X, zeros, zeros, v])))
     probe.publish(C.INSOLE_FORCES, cloud(t, C.INSOLE_FRAME, C.FORCE_POINT_FIELDS,
-                                         np.column_stack([X, zeros, zeros, 70.0 * v, zeros])))
+                                         np.column_stack([X, zeros, zeros, 70.0 * v,
+                                                          np.full(4, saturated)])))
     probe.publish(C.INSOLE_LOAD, wrench(t, C.INSOLE_FRAME, force_z=440.0))
     probe.publish(C.INSOLE_COP, point(t, C.INSOLE_FRAME, x=0.12))
     probe.publish(C.CURRENT_COMMAND, vector(t, C.HIP_FRAME, x=current_a))
@@ -78,7 +79,7 @@ def test_commands_pass_rate_limited_with_the_hip_motion(rig):
 
 def test_a_saturated_sensor_trips_and_says_so_on_diagnostics(rig):
     node, probe = rig
-    sample(probe, 1, 5.0, volts=4.5)                      # above the 4 V full scale
+    sample(probe, 1, 5.0, volts=4.5, saturated=1.0)       # above the 4 V full scale
     assert probe.wait_for(C.SAFETY_COMMAND, 1)[0].vector.x == 0.0
     probe.spin_until(lambda: any(s.level == DiagnosticStatus.ERROR and 'saturated' in s.message
                                  for m in probe.got[C.DIAGNOSTICS] for s in m.status))

@@ -1,0 +1,332 @@
+"""The live graph at 1 kHz under real ROS 2: drops, latency and CPU, beside a plain rclpy chain.
+
+Run by hand where ROS 2 Jazzy and the built workspace are sourced:
+
+    python bench/live_graph_bench.py [--seconds 10] [--bag bags/stoop_10kg]
+
+Measures, side by side in this one run:
+
+* ``chain, processes``: a source, five relays and a sink, one process each (the baseline);
+* ``chain, one process``: the same seven nodes on one SingleThreadedExecutor;
+* ``graph, processes``: the ergoskel graph as users launch it, one process per node;
+* ``graph, one process``: the same node classes on one SingleThreadedExecutor.
+
+A source node offers samples at 1 kHz from a 1 ms timer (catching up on late ticks, so
+the offered rate holds; ``ticks kept`` says how many timer ticks fired), each stamped with
+the wall clock; for the graph the samples are the bag's insole and joint-state messages, and
+the sink listens to ``/safety/motor_command``, the graph's last word. Latency is sink
+arrival minus the stamp the command carries from its sample; ``lag growth`` is the median
+latency of the last tenth of the run minus that of the first (a graph that cannot keep up
+grows it without bound). CPU is each process's user+system time over the run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+try:
+    import rclpy
+except ImportError:
+    rclpy = None
+
+REPO = Path(__file__).resolve().parents[1]
+GRAPH = (('ergoskel_sensing', 'insole'), ('ergoskel_sensing', 'cop'),
+         ('ergoskel_estimation', 'hd'), ('ergoskel_estimation', 'required_torque'),
+         ('ergoskel_control', 'pid'), ('ergoskel_control', 'safety'),
+         ('ergoskel_motor_sim', 'motor'))
+CHAIN = 5  # relays
+PERIOD_NS = 1_000_000
+
+
+# --- the roles, each run in its own process (or together in one) ------------------------------
+
+def _now_ns(node) -> int:
+    return node.get_clock().now().nanoseconds
+
+
+class Source:
+    """Publishes sample k when the wall clock says so; counts timer ticks.
+
+    Starts once ``matched()`` (every subscriber discovered), so no sample is sent to nobody.
+    """
+
+    def __init__(self, node, publish, count: int, matched):
+        self.node, self.publish, self.count, self.matched = node, publish, count, matched
+        self.sent = 0
+        self.ticks = 0
+        self.t0 = None
+        node.create_timer(PERIOD_NS * 1e-9, self.tick)
+
+    def tick(self):
+        now = _now_ns(self.node)
+        if self.t0 is None:
+            if not self.matched():
+                return
+            self.t0 = now
+        self.ticks += 1
+        due = min((now - self.t0) // PERIOD_NS + 1, self.count)
+        while self.sent < due:
+            self.publish(self.sent, self.t0 + self.sent * PERIOD_NS)
+            self.sent += 1
+
+    @property
+    def done(self) -> bool:
+        return self.sent >= self.count
+
+
+class Sink:
+    def __init__(self, node, msg_type, topic):
+        from ergoskel_common.ros_io import STREAM_QOS, stamp_ns
+        self.node, self.lat_ns = node, []
+        node.create_subscription(msg_type, topic, lambda m: self.lat_ns.append(
+            _now_ns(node) - stamp_ns(m)), STREAM_QOS)
+
+
+def chain_nodes(seconds: float, roles: list[str]):
+    """The baseline chain's nodes for ``roles`` (source, relay<i>, sink) on this context."""
+    from geometry_msgs.msg import Vector3Stamped
+
+    from ergoskel_common.ros_io import STREAM_QOS, vector
+    made = {}
+    for role in roles:
+        node = rclpy.create_node(f'bench_{role}')
+        if role == 'source':
+            pub = node.create_publisher(Vector3Stamped, '/bench/c0', STREAM_QOS)
+            made[role] = (node, Source(node, lambda k, t, pub=pub: pub.publish(
+                vector(t, 'bench', x=float(k))), int(seconds * 1000),
+                lambda pub=pub: pub.get_subscription_count() >= 1))
+        elif role.startswith('relay'):
+            i = int(role[5:])
+            pub = node.create_publisher(Vector3Stamped, f'/bench/c{i + 1}', STREAM_QOS)
+            node.create_subscription(Vector3Stamped, f'/bench/c{i}', pub.publish, STREAM_QOS)
+            made[role] = (node, None)
+        else:
+            made[role] = (node, Sink(node, Vector3Stamped, f'/bench/c{CHAIN}'))
+    return made
+
+
+def graph_source(seconds: float, bag: Path):
+    """A node publishing the bag's insole and joint samples, restamped, at 1 kHz."""
+    import numpy as np
+    from sensor_msgs.msg import JointState, PointCloud2
+
+    from ergoskel_common import contract as C
+    from ergoskel_common.ros_io import STREAM_QOS, cloud, joint_state
+    from ergoskel_replay import topics as T
+    from ergoskel_replay.bagio import read_topics
+
+    cols = read_topics(bag, T.REQUIRED_INPUTS)
+    v, j = cols[T.INSOLE_VOLTAGE.name], cols[T.JOINT_STATES.name]
+    n = v['stamp_ns'].size
+    rows = [np.column_stack([[v[f'x{i}'][k] for i in range(4)], np.zeros(4), np.zeros(4),
+                             [v[f'voltage{i}'][k] for i in range(4)]]) for k in range(n)]
+    node = rclpy.create_node('bench_source')
+    pv = node.create_publisher(PointCloud2, C.INSOLE_VOLTAGE, STREAM_QOS)
+    pj = node.create_publisher(JointState, C.JOINT_STATES, STREAM_QOS)
+
+    def publish(k, t):
+        i = k % n
+        pj.publish(joint_state(t, C.HIP_FRAME, C.DEVICE_JOINTS,
+                               [j['hip_flexion_rad'][i], j['torso_flexion_rad'][i]],
+                               [j['hip_velocity_rad_s'][i], j['torso_velocity_rad_s'][i]]))
+        pv.publish(cloud(t, C.INSOLE_FRAME, C.VOLTAGE_POINT_FIELDS, rows[i]))
+
+    # The insole voltages go to the insole and safety nodes, the angles to hd,
+    # required_torque and safety.
+    return node, Source(node, publish, int(seconds * 1000), lambda: (
+        pv.get_subscription_count() >= 2 and pj.get_subscription_count() >= 3))
+
+
+def graph_nodes():
+    """Every node class of the graph, made in this process."""
+    from ergoskel_control.pid_node import PidNode
+    from ergoskel_control.safety_node import SafetyNode
+    from ergoskel_estimation.hd_node import HdNode
+    from ergoskel_estimation.required_torque_node import RequiredTorqueNode
+    from ergoskel_motor_sim.motor_node import MotorNode
+    from ergoskel_sensing.cop_node import CopNode
+    from ergoskel_sensing.insole_node import InsoleNode
+    return [k() for k in (InsoleNode, CopNode, HdNode, RequiredTorqueNode, PidNode, SafetyNode,
+                          MotorNode)]
+
+
+def run_role(args) -> None:
+    """One process of a configuration; writes what it measured to ``args.result``."""
+    from rclpy.executors import SingleThreadedExecutor
+    from geometry_msgs.msg import Vector3Stamped
+
+    from ergoskel_common import contract as C
+
+    rclpy.init(args=['--ros-args', '--params-file', args.params] if args.params else None)
+    ex = SingleThreadedExecutor()
+    nodes, source, sink = [], None, None
+    if args.role.startswith('chain'):
+        roles = (['source'] + [f'relay{i}' for i in range(CHAIN)] + ['sink']
+                 if args.role == 'chain-all' else [args.role[6:]])
+        for role, (node, part) in chain_nodes(args.seconds, roles).items():
+            nodes.append(node)
+            source = part if role == 'source' else source
+            sink = part if role == 'sink' else sink
+    elif args.role == 'graph-source':
+        node, source = graph_source(args.seconds, Path(args.bag))
+        nodes.append(node)
+    elif args.role == 'graph-sink':
+        node = rclpy.create_node('bench_sink')
+        sink = Sink(node, Vector3Stamped, C.SAFETY_COMMAND)
+        nodes.append(node)
+    elif args.role == 'graph-all':
+        nodes = graph_nodes()
+    for node in nodes:
+        ex.add_node(node)
+    Path(args.ready).touch()
+    end = None
+    while rclpy.ok():
+        if source is None and Path(args.stop).exists():
+            break
+        if source is not None and source.done and end is None:
+            end = time.monotonic() + 1.0
+        if end is not None and time.monotonic() > end:
+            break
+        ex.spin_once(timeout_sec=0.05 if source is None else 0.0005)
+        if source is None and sink is None and Path(args.stop).exists():
+            break
+    out = {'cpu_s': sum(os.times()[:2])}
+    if source is not None:
+        out.update(sent=source.sent, ticks=source.ticks)
+    if sink is not None:
+        out['lat_ns'] = sink.lat_ns
+    Path(args.result).write_text(json.dumps(out))
+    ex.shutdown()
+    rclpy.try_shutdown()
+
+
+# --- the orchestra -------------------------------------------------------------------------
+
+def _spawn(role, work, args, extra=()):
+    name = role if not extra else extra[-1]
+    files = {k: work / f'{name}.{k}' for k in ('ready', 'result')}
+    cmd = [sys.executable, __file__, '--role', role, '--seconds', str(args.seconds),
+           '--bag', str(args.bag), '--ready', str(files['ready']), '--result',
+           str(files['result']), '--stop', str(work / 'stop')]
+    if args.params:
+        cmd += ['--params', str(args.params)]
+    return subprocess.Popen(cmd, env=os.environ.copy()), files
+
+
+def _ros2_run(pkg, exe, args):
+    cmd = ['ros2', 'run', pkg, exe, '--ros-args', '--params-file', str(args.params)]
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def run_config(label: str, args) -> dict:
+    """Start one configuration, let the source play, collect the numbers."""
+    import psutil
+
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        procs = []      # (Popen, files or None, name)
+        if label == 'chain, processes':
+            for role in [f'chain-relay{i}' for i in range(CHAIN)] + ['chain-sink']:
+                procs.append((*_spawn(role, work, args), role))
+            source_role = 'chain-source'
+        elif label == 'chain, one process':
+            procs.append((*_spawn('chain-all', work, args), 'chain-all'))
+            source_role = None
+        elif label == 'graph, processes':
+            procs += [(_ros2_run(pkg, exe, args), None, exe) for pkg, exe in GRAPH]
+            procs.append((*_spawn('graph-sink', work, args), 'sink'))
+            source_role = 'graph-source'
+        else:
+            procs.append((*_spawn('graph-all', work, args), 'graph'))
+            procs.append((*_spawn('graph-sink', work, args), 'sink'))
+            source_role = 'graph-source'
+        for _, files, _ in procs:
+            while files is not None and not files['ready'].exists():
+                time.sleep(0.05)
+        time.sleep(3.0)  # discovery, and every node's subscriptions matched
+        ps = {name: psutil.Process(p.pid) for p, _, name in procs}
+        cpu0 = {name: sum(p.cpu_times()[:2]) for name, p in ps.items()}
+        source = None
+        if source_role:
+            source = (*_spawn(source_role, work, args), 'source')
+            source[0].wait()
+        else:
+            while not procs[0][1]['result'].exists():
+                time.sleep(0.1)
+        time.sleep(1.0)
+        cpu = {name: sum(p.cpu_times()[:2]) - cpu0[name] for name, p in ps.items()
+               if p.is_running()}
+        (work / 'stop').touch()
+        for p, _, _ in procs:
+            try:
+                p.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                p.terminate()
+        results = {name: json.loads(files['result'].read_text())
+                   for _, files, name in procs + ([source] if source else [])
+                   if files is not None and files['result'].exists()}
+    src = results.get('source') or results.get('chain-all')
+    sink = results.get('sink') or results.get('chain-sink') or results.get('chain-all')
+    if source:
+        cpu['source'] = src['cpu_s']
+    return {'label': label, 'sent': src['sent'], 'ticks': src['ticks'],
+            'lat_ns': sink['lat_ns'], 'cpu_s': cpu}
+
+
+def report(rows, seconds):
+    import numpy as np
+
+    print(f'{"configuration":<20} {"offered":>8} {"ticks":>6} {"in":>6} {"out":>6} '
+          f'{"dropped":>7} {"p50 ms":>7} {"p99 ms":>7} {"max ms":>7} {"lag+ ms":>8}  '
+          f'CPU % per process')
+    base = None
+    for r in rows:
+        lat = np.asarray(r['lat_ns'], dtype=float) * 1e-6
+        n = lat.size
+        p50, p99, mx = (np.percentile(lat, q) if n else float('nan') for q in (50, 99, 100))
+        tenth = max(n // 10, 1)
+        growth = (np.median(lat[-tenth:]) - np.median(lat[:tenth])) if n else float('nan')
+        cpu = ', '.join(f'{k} {100 * v / seconds:.0f}' for k, v in r['cpu_s'].items())
+        print(f'{r["label"]:<20} {r["sent"] / seconds:7.0f}Hz '
+              f'{100 * r["ticks"] / (1000 * seconds):5.0f}% {r["sent"]:6d} {n:6d} '
+              f'{r["sent"] - n:7d} {p50:7.2f} {p99:7.2f} {mx:7.1f} {growth:8.2f}  {cpu}')
+        if r['label'] == 'chain, processes':
+            base = (p99, r['sent'] - n)
+        elif base and r['label'].startswith('graph'):
+            print(f'{"":<20} p99 / chain p99: {p99 / base[0]:.2f}; drops {r["sent"] - n} '
+                  f'(chain {base[1]})')
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--seconds', type=float, default=10.0)
+    ap.add_argument('--bag', default=str(REPO / 'bags' / 'stoop_10kg'))
+    ap.add_argument('--params', default=str(REPO / 'src' / 'ergoskel_bringup' / 'config' /
+                                            'ergoskel.yaml'))
+    ap.add_argument('--only', help='one configuration label (default: all four)')
+    ap.add_argument('--role', help=argparse.SUPPRESS)
+    for hidden in ('--ready', '--result', '--stop'):
+        ap.add_argument(hidden, help=argparse.SUPPRESS)
+    args = ap.parse_args()
+    if rclpy is None:
+        print('live_graph_bench: skipped: rclpy (ROS 2 Jazzy) is not installed here; source '
+              'a Jazzy environment and the built workspace (README, "ROS 2").')
+        return
+    if args.role:
+        run_role(args)
+        return
+    labels = [args.only] if args.only else ['chain, processes', 'chain, one process',
+                                            'graph, processes', 'graph, one process']
+    rows = [run_config(label, args) for label in labels]
+    report(rows, args.seconds)
+
+
+if __name__ == '__main__':
+    main()

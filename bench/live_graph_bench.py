@@ -12,8 +12,8 @@ Measures, side by side in this one run:
 * ``graph, one process``: the same node classes on one SingleThreadedExecutor.
 
 A source node offers samples at 1 kHz from a 1 ms timer (catching up on late ticks, so
-the offered rate holds; ``ticks kept`` says how many timer ticks fired), each stamped with
-the wall clock; for the graph the samples are the bag's insole and joint-state messages, and
+the offered rate holds; ``on time`` is the share of samples sent within a period of when
+they were due), each stamped with the wall clock; for the graph the samples are the bag's insole and joint-state messages, and
 the sink listens to ``/safety/motor_command``, the graph's last word. Latency is sink
 arrival minus the stamp the command carries from its sample; ``lag growth`` is the median
 latency of the last tenth of the run minus that of the first (a graph that cannot keep up
@@ -25,6 +25,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -60,7 +61,7 @@ class Source:
     def __init__(self, node, publish, count: int, matched):
         self.node, self.publish, self.count, self.matched = node, publish, count, matched
         self.sent = 0
-        self.ticks = 0
+        self.late = 0  # samples sent more than one period after they were due
         self.t0 = None
         node.create_timer(PERIOD_NS * 1e-9, self.tick)
 
@@ -70,10 +71,11 @@ class Source:
             if not self.matched():
                 return
             self.t0 = now
-        self.ticks += 1
         due = min((now - self.t0) // PERIOD_NS + 1, self.count)
         while self.sent < due:
-            self.publish(self.sent, self.t0 + self.sent * PERIOD_NS)
+            t = self.t0 + self.sent * PERIOD_NS
+            self.late += now - t > PERIOD_NS
+            self.publish(self.sent, t)
             self.sent += 1
 
     @property
@@ -199,7 +201,7 @@ def run_role(args) -> None:
             break
     out = {'cpu_s': sum(os.times()[:2])}
     if source is not None:
-        out.update(sent=source.sent, ticks=source.ticks)
+        out.update(sent=source.sent, late=source.late)
     if sink is not None:
         out['lat_ns'] = sink.lat_ns
     Path(args.result).write_text(json.dumps(out))
@@ -209,20 +211,43 @@ def run_role(args) -> None:
 
 # --- the orchestra -------------------------------------------------------------------------
 
-def _spawn(role, work, args, extra=()):
-    name = role if not extra else extra[-1]
-    files = {k: work / f'{name}.{k}' for k in ('ready', 'result')}
+def _spawn(role, work, args):
+    files = {k: work / f'{role}.{k}' for k in ('ready', 'result')}
     cmd = [sys.executable, __file__, '--role', role, '--seconds', str(args.seconds),
            '--bag', str(args.bag), '--ready', str(files['ready']), '--result',
            str(files['result']), '--stop', str(work / 'stop')]
     if args.params:
         cmd += ['--params', str(args.params)]
-    return subprocess.Popen(cmd, env=os.environ.copy()), files
+    return subprocess.Popen(cmd, env=args.env, start_new_session=True), files
 
 
 def _ros2_run(pkg, exe, args):
     cmd = ['ros2', 'run', pkg, exe, '--ros-args', '--params-file', str(args.params)]
-    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    return subprocess.Popen(cmd, env=args.env, stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+
+
+def _cpu_s(proc) -> float:
+    """User + system time of a process and its children (``ros2 run`` forks the node)."""
+    total = 0.0
+    for p in [proc, *proc.children(recursive=True)]:
+        try:
+            total += sum(p.cpu_times()[:2])
+        except Exception:  # psutil.NoSuchProcess: it ended meanwhile
+            pass
+    return total
+
+
+def _stop(popen):
+    """SIGINT to the whole session, as Ctrl-C would; SIGKILL if it does not go."""
+    try:
+        os.killpg(popen.pid, signal.SIGINT)
+        popen.wait(timeout=10)
+    except ProcessLookupError:
+        pass
+    except subprocess.TimeoutExpired:
+        os.killpg(popen.pid, signal.SIGKILL)
+        popen.wait()
 
 
 def run_config(label: str, args) -> dict:
@@ -252,7 +277,7 @@ def run_config(label: str, args) -> dict:
                 time.sleep(0.05)
         time.sleep(3.0)  # discovery, and every node's subscriptions matched
         ps = {name: psutil.Process(p.pid) for p, _, name in procs}
-        cpu0 = {name: sum(p.cpu_times()[:2]) for name, p in ps.items()}
+        cpu0 = {name: _cpu_s(p) for name, p in ps.items()}
         source = None
         if source_role:
             source = (*_spawn(source_role, work, args), 'source')
@@ -261,14 +286,11 @@ def run_config(label: str, args) -> dict:
             while not procs[0][1]['result'].exists():
                 time.sleep(0.1)
         time.sleep(1.0)
-        cpu = {name: sum(p.cpu_times()[:2]) - cpu0[name] for name, p in ps.items()
-               if p.is_running()}
+        cpu = {name: _cpu_s(p) - cpu0[name] for name, p in ps.items()}
         (work / 'stop').touch()
+        time.sleep(0.5)
         for p, _, _ in procs:
-            try:
-                p.wait(timeout=10)
-            except subprocess.TimeoutExpired:
-                p.terminate()
+            _stop(p)
         results = {name: json.loads(files['result'].read_text())
                    for _, files, name in procs + ([source] if source else [])
                    if files is not None and files['result'].exists()}
@@ -276,14 +298,14 @@ def run_config(label: str, args) -> dict:
     sink = results.get('sink') or results.get('chain-sink') or results.get('chain-all')
     if source:
         cpu['source'] = src['cpu_s']
-    return {'label': label, 'sent': src['sent'], 'ticks': src['ticks'],
+    return {'label': label, 'sent': src['sent'], 'late': src['late'],
             'lat_ns': sink['lat_ns'], 'cpu_s': cpu}
 
 
 def report(rows, seconds):
     import numpy as np
 
-    print(f'{"configuration":<20} {"offered":>8} {"ticks":>6} {"in":>6} {"out":>6} '
+    print(f'{"configuration":<20} {"offered":>8} {"on time":>7} {"in":>6} {"out":>6} '
           f'{"dropped":>7} {"p50 ms":>7} {"p99 ms":>7} {"max ms":>7} {"lag+ ms":>8}  '
           f'CPU % per process')
     base = None
@@ -295,7 +317,7 @@ def report(rows, seconds):
         growth = (np.median(lat[-tenth:]) - np.median(lat[:tenth])) if n else float('nan')
         cpu = ', '.join(f'{k} {100 * v / seconds:.0f}' for k, v in r['cpu_s'].items())
         print(f'{r["label"]:<20} {r["sent"] / seconds:7.0f}Hz '
-              f'{100 * r["ticks"] / (1000 * seconds):5.0f}% {r["sent"]:6d} {n:6d} '
+              f'{100 * (1 - r["late"] / max(r["sent"], 1)):6.0f}% {r["sent"]:6d} {n:6d} '
               f'{r["sent"] - n:7d} {p50:7.2f} {p99:7.2f} {mx:7.1f} {growth:8.2f}  {cpu}')
         if r['label'] == 'chain, processes':
             base = (p99, r['sent'] - n)
@@ -324,7 +346,10 @@ def main() -> None:
         return
     labels = [args.only] if args.only else ['chain, processes', 'chain, one process',
                                             'graph, processes', 'graph, one process']
-    rows = [run_config(label, args) for label in labels]
+    rows = []
+    for k, label in enumerate(labels):  # a DDS domain of its own each: no cross-talk
+        args.env = dict(os.environ, ROS_DOMAIN_ID=str(100 + k))
+        rows.append(run_config(label, args))
     report(rows, args.seconds)
 
 

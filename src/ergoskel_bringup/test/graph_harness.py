@@ -24,7 +24,10 @@ from ergoskel_common.ros_io import STREAM_QOS, stamp_ns
 from ergoskel_replay import topics as T
 from ergoskel_replay.codec import get_field
 
-RATE = 0.25  # play rate: the one-process-per-node graph cannot hold 1 kHz yet
+# Play rate: the one-process-per-node graph cannot hold 1 kHz yet. 0.25 holds on
+# rmw_cyclonedds_cpp on a 2-core machine; rmw_fastrtps_cpp there needs 0.1
+# (ERGOSKEL_TEST_RATE=0.1).
+RATE = float(os.environ.get('ERGOSKEL_TEST_RATE', '0.25'))
 PLAY_DELAY_S = 6.0
 
 

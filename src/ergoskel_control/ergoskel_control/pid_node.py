@@ -7,15 +7,14 @@ Sample k is computed once the motor has answered command k-1, so the loop
 runs in the replay's order whatever the topic timing (see ergoskel_common.sync).
 """
 
-import rclpy
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
 from ergoskel_common.ros_io import STREAM_QOS, stamp_ns, vector
 from ergoskel_common.ros_params import StageParameters
+from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import LoopGate
 
 from .pid import Pid, PidParams
@@ -48,12 +47,4 @@ class PidNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = PidNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(PidNode, args)

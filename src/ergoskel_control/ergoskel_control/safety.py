@@ -287,7 +287,7 @@ class Supervisor:
         self.events: list[Event] = []
         self._estop = False
         self._sound_since_ns: int | None = None  # sound and upright since this stamp
-        self.last_faults = 0        # every fault seen at the last step
+        self.last_faults = None     # every fault seen at the last step (None: no step yet)
         self._last_upright = False
 
     @property
@@ -313,6 +313,8 @@ class Supervisor:
         why = None
         if self.last_faults:
             why = f'faults still present: {describe(self.last_faults, self.params)}'
+        elif self.last_faults is None:
+            why = 'no sample seen yet: the posture of the wearer is unknown'
         elif not self._last_upright:
             why = 'the wearer is not upright'
         if why:

@@ -16,10 +16,8 @@ ramp to zero, one command per sample period, stamped on from the last sample.
 import math
 
 import numpy as np
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, PointCloud2
@@ -30,6 +28,7 @@ from ergoskel_common import contract as C
 from ergoskel_common.ros_io import STREAM_QOS, cloud_columns, header, joint_values, stamp_ns, \
     vector
 from ergoskel_common.ros_params import StageParameters
+from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import Joiner, LoopGate
 
 from .safety import ARMED, ESTOPPED, Fault, FrozenRun, SafetyParams, Supervisor, \
@@ -178,12 +177,4 @@ class SafetyNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = SafetyNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(SafetyNode, args)

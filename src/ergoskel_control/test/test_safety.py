@@ -159,3 +159,10 @@ def test_inconsistent_limits_are_refused():
         build(SafetyParams, {'stop_ramp_s': 0.01})             # 1152 A/s > 216 A/s
     with pytest.raises(ParamError, match='torso_range_rad'):
         build(SafetyParams, {'torso_range_rad': [1.0, 0.5]})
+
+
+def test_rearm_before_any_sample_is_refused_with_the_reason():
+    sup = Supervisor()
+    sup.estop(T0)
+    ok, why = sup.rearm(T0)
+    assert not ok and 'no sample seen yet' in why

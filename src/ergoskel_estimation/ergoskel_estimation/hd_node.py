@@ -5,15 +5,14 @@
     /exo/joint_states (JointState)  ────┘   torso angle held from the latest state
 """
 
-import rclpy
 from geometry_msgs.msg import PointStamped, WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
 from ergoskel_common.ros_io import STREAM_QOS, joint_values, point, stamp_ns
 from ergoskel_common.ros_params import StageParameters
+from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import Joiner
 
 from .hd import HdParams, hd_m
@@ -47,12 +46,4 @@ class HdNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = HdNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(HdNode, args)

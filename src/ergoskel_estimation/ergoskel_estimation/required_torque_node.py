@@ -6,15 +6,14 @@
     /motor/joint_state (JointState) ──> /estimation/bcf_assisted (WrenchStamped, force.z)
 """
 
-import rclpy
 from geometry_msgs.msg import PointStamped, WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
 from ergoskel_common.ros_io import STREAM_QOS, joint_values, stamp_ns, wrench
 from ergoskel_common.ros_params import StageParameters
+from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import Joiner
 
 from . import required_torque as rt
@@ -69,12 +68,4 @@ class RequiredTorqueNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = RequiredTorqueNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(RequiredTorqueNode, args)

@@ -10,15 +10,14 @@ motion the simulated plant follows, so the plant steps on every command,
 the supervisor's watchdog ramps included.
 """
 
-import rclpy
 from geometry_msgs.msg import Vector3Stamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
 from ergoskel_common.ros_io import STREAM_QOS, joint_state, stamp_ns, vector
 from ergoskel_common.ros_params import StageParameters
+from ergoskel_common.ros_spin import spin
 
 from .dc_motor import DcMotor, MotorParams
 
@@ -48,12 +47,4 @@ class MotorNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = MotorNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(MotorNode, args)

@@ -65,7 +65,7 @@ def _c3d2bag(args) -> int:
 
 
 def _library(args) -> int:
-    from .synth import LIBRARY, write_library
+    from .synth import write_library
 
     names = write_library(args.folder)
     print(f'wrote {len(names)} trials into {args.folder}/: {", ".join(names)}')
@@ -94,7 +94,7 @@ def _calibrate(args) -> int:
 
 def _lift_bags(given) -> list[Path]:
     """The bags named, or every lift bag in ./bags (those with device angles and markers)."""
-    from .synth import LIBRARY, LiftSpec, LIFTS
+    from .synth import LIBRARY, LIFTS, LiftSpec
 
     if given:
         return [Path(b) for b in given]

@@ -60,7 +60,6 @@ def test_hd_regression_on_the_library_gives_the_shipped_defaults():
     # three of them give the same slope to torso flexion within 1 %, and HD within 5 mm.
     assert fit.hd_r2 > 0.95
     assert fit.hd.beta_torso_m_per_rad == pytest.approx(d.beta_torso_m_per_rad, rel=0.01)
-    theta = np.linspace(0.0, 1.4, 8)
     for total, cop_m in ((400.0, 0.10), (600.0, 0.16)):
         a = fit.hd.beta_force_m_per_n * total + fit.hd.beta_cop * cop_m + fit.hd.epsilon_m
         b = d.beta_force_m_per_n * total + d.beta_cop * cop_m + d.epsilon_m

@@ -3,15 +3,14 @@
     /insole/right/forces (PointCloud2) -> /insole/right/cop (PointStamped, point.x)
 """
 
-import rclpy
 from geometry_msgs.msg import PointStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
 from ergoskel_common import contract as C
 from ergoskel_common.ros_io import STREAM_QOS, cloud_columns, point, stamp_ns
 from ergoskel_common.ros_params import StageParameters
+from ergoskel_common.ros_spin import spin
 
 from .cop import CopParams, cop_x
 
@@ -31,12 +30,4 @@ class CopNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = CopNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(CopNode, args)

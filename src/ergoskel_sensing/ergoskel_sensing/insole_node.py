@@ -5,15 +5,14 @@
 """
 
 import numpy as np
-import rclpy
 from geometry_msgs.msg import WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
 from ergoskel_common import contract as C
 from ergoskel_common.ros_io import STREAM_QOS, cloud, cloud_columns, stamp_ns, wrench
 from ergoskel_common.ros_params import StageParameters
+from ergoskel_common.ros_spin import spin
 
 from .insole import InsoleParams, sensor_forces, total_force
 
@@ -38,12 +37,4 @@ class InsoleNode(Node):
 
 
 def main(args=None):
-    rclpy.init(args=args)
-    node = InsoleNode()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(InsoleNode, args)

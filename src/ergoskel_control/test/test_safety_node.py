@@ -25,9 +25,12 @@ MS = 1_000_000
 X = (0.035, 0.115, 0.175, 0.235)
 
 
+STALE_S = 0.3  # the watchdog's timeout here: a loaded test machine may pause 20 ms
+
+
 @pytest.fixture
 def ros():
-    rclpy.init()
+    rclpy.init(args=['--ros-args', '-p', f'stale_timeout_s:={STALE_S}'])
     yield
     rclpy.shutdown()
 
@@ -92,6 +95,7 @@ def test_the_watchdog_ramps_to_zero_when_samples_stop(rig):
         answer(probe, k, probe.wait_for(C.SAFETY_COMMAND, k)[k - 1].vector.x)
     peak = probe.got[C.SAFETY_COMMAND][-1].vector.x
     assert peak > 10.0
+    assert node.sup.params.stale_timeout_s == STALE_S
     p = SafetyParams()
     end = time.monotonic() + 2.0
     probe.spin_until(lambda: probe.got[C.SAFETY_COMMAND][-1].vector.x == 0.0, timeout_s=3.0)

@@ -12,7 +12,7 @@ import pytest
 
 from ergoskel_control.safety import SafetyParams, Supervisor
 from ergoskel_replay import topics as T
-from ergoskel_replay.bagio import BagError, read_topics
+from ergoskel_replay.bagio import BagError, read_topics, write_bag
 from ergoskel_replay.fault_sweep import violations
 from ergoskel_replay.graph import GraphParams, run
 
@@ -63,7 +63,7 @@ def _random_stream(rng, n, fields, scale):
 
 
 @pytest.mark.parametrize('seed', SEEDS)
-def test_random_streams_never_break_a_limit(seed):
+def test_random_streams_never_break_a_limit(seed, tmp_path):
     rng = np.random.default_rng(1000 + seed)
     n = 3000
     scale = {f'voltage{i}': 1.5 for i in range(T.SENSOR_COUNT)}
@@ -72,6 +72,14 @@ def test_random_streams_never_break_a_limit(seed):
     jscale = {'hip_flexion_rad': 0.8, 'torso_flexion_rad': 0.6, 'hip_velocity_rad_s': 2.0,
               'torso_velocity_rad_s': 2.0}
     inputs[T.JOINT_STATES.name] = _random_stream(rng, n, list(jscale), jscale)
+    # Through a real bag and the reader first (write_bag stamps both topics with the insole's
+    # stamps, and the reader returns messages in log-time order).
+    stamps = inputs[T.INSOLE_VOLTAGE.name]['stamp_ns']
+    write_bag(tmp_path / 'random', stamps, [
+        (topic, {k: v for k, v in inputs[topic.name].items() if k != 'stamp_ns'}, None)
+        for topic in T.REQUIRED_INPUTS])
+    inputs = read_topics(tmp_path / 'random', T.REQUIRED_INPUTS)
+    assert all(inputs[t.name]['stamp_ns'].size == n for t in T.REQUIRED_INPUTS)
     params = GraphParams().with_sample_period(0.001)
     # The plant moves with a sane hip: a broken reading does not break a hip.
     plant = dict(inputs[T.JOINT_STATES.name])

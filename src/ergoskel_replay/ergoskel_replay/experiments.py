@@ -25,7 +25,7 @@ import numpy as np
 from . import topics as T
 from .bagio import atomic_dir, read_topics
 from .graph import GraphParams, run
-from .replay import check_inputs
+from .replay import at_bag_rate, check_inputs
 from .report import summarize, torque_figure
 
 ASSISTS = (25.0, 50.0, 75.0, 100.0)
@@ -50,7 +50,7 @@ class Row:
 def run_bag(bag: Path, params: GraphParams, assists=ASSISTS) -> tuple[list[Row], dict]:
     """One bag at each assist level: the rows, and the signals of each run by assist."""
     inputs = read_topics(bag, T.REQUIRED_INPUTS)
-    p0 = params.with_sample_period(check_inputs(bag, inputs))
+    p0 = at_bag_rate(params, bag, check_inputs(bag, inputs))
     rows, sigs = [], {}
     for a in assists:
         p = p0.updated('required_torque', {'assist_percent': a})

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ergoskel_common.params import ParamError
+
 from . import topics as T
 from .bagio import BagError, Progress, atomic_dir, read_topics, write_bag
 from .graph import GraphParams, output_streams, run
@@ -49,6 +51,14 @@ def replay(bag: str | Path, out: str | Path, params: GraphParams | None = None,
     return replay_signals(bag, out, params, progress, faults)[0]
 
 
+def at_bag_rate(params: GraphParams, bag: Path, dt_s: float) -> GraphParams:
+    """``params`` at the bag's sample period; a setting that period refuses names the bag."""
+    try:
+        return params.with_sample_period(dt_s)
+    except ParamError as exc:
+        raise ParamError(f'{bag}: at its {1.0 / dt_s:g} Hz sample rate: {exc}') from None
+
+
 PLOTTED = ('stamp_ns', 'body_torque_nm', 'spring_torque_nm', 'command_torque_nm',
            'joint_torque_nm', 'current_a', 'current_cmd_a', 'safety_state', 'motor_speed_rad_s',
            'torso_flexion_rad', 'hip_flexion_rad', 'force_n', 'total_force_n', 'cop_m', 'hd_m',
@@ -80,8 +90,7 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
     bag, out = Path(bag), Path(out)
     params = params or GraphParams()
     inputs = read_topics(bag, T.REQUIRED_INPUTS, progress)
-    dt = check_inputs(bag, inputs)
-    params = params.with_sample_period(dt)
+    params = at_bag_rate(params, bag, check_inputs(bag, inputs))
     sensed, schedule = inject(inputs, faults, params)
     sig = run(sensed, params, schedule, plant_joints=inputs[T.JOINT_STATES.name])
     if sig['stamp_ns'].size == 0:

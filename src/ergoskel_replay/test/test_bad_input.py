@@ -175,3 +175,11 @@ def test_every_bad_file_gives_one_error_line_exit_2_and_no_output(
     assert len(lines) == 1
     assert lines[0].startswith(f'ergoskel: error: {named}') and words in lines[0]
     assert not out.exists() and not list(tmp_path.glob('.out.*'))
+
+
+def test_a_rate_the_parameters_refuse_names_the_bag(stoop_bag, tmp_path, capsys):
+    slow = stoop_bag.parent / 'weight_shift'  # 100 Hz: one sample outlasts the anti-windup
+    assert main(['replay', str(slow), '--out', str(tmp_path / 'o'), '--quiet']) == 2
+    err = [x for x in capsys.readouterr().err.splitlines() if x.strip()]
+    assert len(err) == 1 and f'{slow}: at its 100 Hz sample rate' in err[0]
+    assert 'antiwindup_tau_s' in err[0] and not (tmp_path / 'o').exists()

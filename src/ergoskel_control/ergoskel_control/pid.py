@@ -15,6 +15,11 @@ textbook remedy for a known PID failure:
   the clipped excess back into the integrator with time constant
   ``antiwindup_tau_s``, so a long saturation does not leave a charged
   integrator behind;
+* the integrator also tracks the current the drive was really given at the
+  previous sample, when the caller passes it (``applied_a``): while the safety
+  supervisor holds the motor at zero, or slows a command, the integrator
+  follows what was applied instead of winding up, so a re-arm starts from
+  where the motor is (tracking anti-windup with the same time constant);
 * a non-finite setpoint or measurement commands 0 A and freezes the state.
 """
 
@@ -65,6 +70,7 @@ class Pid:
         self._d_a = 0.0          # filtered derivative term, A
         self._y_prev = math.nan  # last measurement, N.m
         self._e_prev = 0.0       # last error, N.m
+        self._u_prev = math.nan  # last command, A (NaN: none to compare the applied one with)
 
     def set_params(self, values: dict | PidParams) -> PidParams:
         """Apply new gains without a jump in the output; returns the new params.
@@ -84,12 +90,20 @@ class Pid:
         self.params = new
         return new
 
-    def step(self, setpoint_nm: float, measured_nm: float) -> float:
-        """Current command [A] for this sample."""
+    def step(self, setpoint_nm: float, measured_nm: float, applied_a: float | None = None
+             ) -> float:
+        """Current command [A] for this sample.
+
+        ``applied_a`` is the current the drive was given for the previous
+        sample (the supervisor's output), if known.
+        """
         if not (math.isfinite(setpoint_nm) and math.isfinite(measured_nm)):
+            self._u_prev = math.nan
             return 0.0
         p = self.params
         dt = p.sample_period_s
+        if applied_a is not None and math.isfinite(applied_a) and self._u_prev == self._u_prev:
+            self._i_a += dt * (applied_a - self._u_prev) / p.antiwindup_tau_s
         e = setpoint_nm - measured_nm
         if p.kd > 0.0 and self._y_prev == self._y_prev:  # not NaN: a previous sample exists
             tf = p.derivative_filter_tau_s
@@ -100,4 +114,5 @@ class Pid:
         self._i_a += dt * (p.ki * e + (u_sat - u) / p.antiwindup_tau_s)
         self._y_prev = measured_nm
         self._e_prev = e
+        self._u_prev = u_sat
         return u_sat

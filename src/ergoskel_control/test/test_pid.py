@@ -95,3 +95,28 @@ def test_default_loop_is_stable_with_margin():
     _, pm, _, wc = control.margin(loop)
     assert pm > 60.0
     assert wc / (2 * math.pi) > 50.0  # torque bandwidth above 50 Hz, far above a lift's 1 Hz
+
+
+def test_the_integrator_tracks_the_current_the_drive_really_got():
+    # Setpoint 0, measurement 5 N.m: e = -5 for 2 s while the supervisor holds the drive at
+    # 0 A. Without tracking the integrator winds to the -12 A limit; with it, the output
+    # settles where integration and tracking balance: u = applied + tau_aw * ki * e
+    # = 0 + 0.002 * 80 * (-5) = -0.8 A.
+    free, tracked = Pid(), Pid()
+    u_free = u_tracked = 0.0
+    for _ in range(2000):
+        u_free = free.step(0.0, 5.0)
+        u_tracked = tracked.step(0.0, 5.0, applied_a=0.0)
+    assert u_free == -12.0
+    assert u_tracked == pytest.approx(-0.8, abs=1e-9)
+
+
+def test_tracking_changes_nothing_when_the_command_went_through():
+    a, b = Pid(), Pid()
+    u_prev = None
+    for k in range(300):
+        sp, meas = 30.0 * math.sin(k / 40.0), 25.0 * math.sin((k - 3) / 40.0)
+        ua = a.step(sp, meas)
+        ub = b.step(sp, meas, u_prev)
+        assert ua == ub                                   # bit for bit
+        u_prev = ub

@@ -10,7 +10,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from ergoskel_common import contract as C  # noqa: E402
-from ergoskel_common.ros_io import joint_state, stamp_ns, wrench  # noqa: E402
+from ergoskel_common.ros_io import joint_state, stamp_ns, vector, wrench  # noqa: E402
 from ergoskel_common.ros_testing import Probe  # noqa: E402
 from ergoskel_control.pid import Pid  # noqa: E402
 from ergoskel_control.pid_node import PidNode  # noqa: E402
@@ -30,7 +30,13 @@ def measured(t, tau):
 def test_pid_node_waits_for_the_answer_to_its_last_command(ros):
     node = PidNode()
     probe = Probe(node, {C.CURRENT_COMMAND: Vector3Stamped},
-                  {C.TORQUE_COMMAND: WrenchStamped, C.MOTOR_JOINT: JointState})
+                  {C.TORQUE_COMMAND: WrenchStamped, C.MOTOR_JOINT: JointState,
+                   C.SAFETY_COMMAND: Vector3Stamped})
+
+    def answer(t, tau, applied_a):
+        probe.publish(C.SAFETY_COMMAND, vector(t, C.HIP_FRAME, x=applied_a))
+        probe.publish(C.MOTOR_JOINT, measured(t, tau))
+
     try:
         twin = Pid()
         for t in (10, 11, 12):
@@ -39,8 +45,12 @@ def test_pid_node_waits_for_the_answer_to_its_last_command(ros):
         probe.spin_until(lambda: True)
         assert len(first) == 1 and first[0].vector.x == twin.step(20.0, 0.0)
         probe.publish(C.MOTOR_JOINT, measured(10, 13.0))
+        probe.spin_until(lambda: True)
+        assert len(probe.got[C.CURRENT_COMMAND]) == 1        # the supervisor's part is missing
+        probe.publish(C.SAFETY_COMMAND, vector(10, C.HIP_FRAME, x=first[0].vector.x))
         out = probe.wait_for(C.CURRENT_COMMAND, 2)
-        assert stamp_ns(out[1]) == 11 and out[1].vector.x == twin.step(20.0, 13.0)
+        assert stamp_ns(out[1]) == 11
+        assert out[1].vector.x == twin.step(20.0, 13.0, first[0].vector.x)
         assert out[1].vector.y == 7.0
 
         refused = node.set_parameters([Parameter('kp', value=-0.5)])
@@ -49,8 +59,8 @@ def test_pid_node_waits_for_the_answer_to_its_last_command(ros):
         assert not ro[0].successful
         assert node.set_parameters([Parameter('ki', value=10.0)])[0].successful
         twin.set_params({'ki': 10.0})
-        probe.publish(C.MOTOR_JOINT, measured(11, 18.0))
+        answer(11, 18.0, 0.0)                              # the supervisor held it at 0 A
         out = probe.wait_for(C.CURRENT_COMMAND, 3)
-        assert stamp_ns(out[2]) == 12 and out[2].vector.x == twin.step(20.0, 18.0)
+        assert stamp_ns(out[2]) == 12 and out[2].vector.x == twin.step(20.0, 18.0, 0.0)
     finally:
         probe.close()

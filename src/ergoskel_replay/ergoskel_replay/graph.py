@@ -6,7 +6,7 @@ arrays; the closed loop (PID, safety supervisor, motor) is stepped sample by
 sample with the same classes the nodes use. The loop order is the live graph's:
 
     sample k:  e[k] = tau*[k] - tau_meas[k-1]           (tau_meas[-1] = 0)
-               i*[k] = PID(e[k])
+               i*[k] = PID(e[k], tracking i[k-1])
                i[k]  = supervisor(i*[k], the readings of k, the drive's answer to k-1)
                motor applies i[k] for one period -> tau_meas[k], current, voltage, speed
 
@@ -240,6 +240,7 @@ def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
     p_loop = params
     pid_step, sup_step, motor_step = pid.step, sup.step, motor.step
     tau_meas = i_cmd = i_meas = v_meas = w_meas = 0.0
+    i_applied = None  # what the drive got at the last tick: the PID's integrator tracks it
     todo = [(k, ev) for k, ev in zip(at.tolist(), schedule) if ev.node not in MEMORYLESS]
     next_k = todo[0][0] if todo else n
     for k, (t, is_real, tau_star, torso, hip_rate, f) in enumerate(zip(
@@ -258,11 +259,11 @@ def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
                  'motor': motor.set_params}[ev.node](getattr(p_loop, ev.node))
         if is_real:
             err[k] = tau_star - tau_meas
-            i_cmd = pid_step(tau_star, tau_meas)
+            i_cmd = pid_step(tau_star, tau_meas, i_applied)
         else:
             err[k] = math.nan
         current_cmd[k] = i_cmd
-        i_safe = safe[k] = sup_step(t, i_cmd, f, torso, i_meas, v_meas, w_meas)
+        i_safe = i_applied = safe[k] = sup_step(t, i_cmd, f, torso, i_meas, v_meas, w_meas)
         state[k], seen[k] = sup.state, sup.last_faults
         out = motor_step(i_safe, hip_rate)
         tau_meas = measured[k] = out.joint_torque_nm

@@ -6,11 +6,13 @@ Not a test file itself (no ``test_`` prefix): imported by the launch tests.
 from __future__ import annotations
 
 import os
+import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import rclpy
+import yaml
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import IncludeLaunchDescription
@@ -24,10 +26,10 @@ from ergoskel_common.ros_io import STREAM_QOS, stamp_ns
 from ergoskel_replay import topics as T
 from ergoskel_replay.codec import get_field
 
-# Play rate: the one-process-per-node graph cannot hold 1 kHz yet. 0.25 holds on
-# rmw_cyclonedds_cpp on a 2-core machine; rmw_fastrtps_cpp there needs 0.1
-# (ERGOSKEL_TEST_RATE=0.1).
-RATE = float(os.environ.get('ERGOSKEL_TEST_RATE', '0.25'))
+# Play rate: the one-process-per-node graph cannot hold 1 kHz (see README, "How fast the
+# live graph is"). 0.1 leaves it room on a loaded 2-core machine with either RMW; a faster
+# machine can run ERGOSKEL_TEST_RATE=0.25.
+RATE = float(os.environ.get('ERGOSKEL_TEST_RATE', '0.1'))
 PLAY_DELAY_S = 6.0
 
 
@@ -38,6 +40,20 @@ def bag_path() -> Path:
     return Path(__file__).resolve().parents[3] / 'bags' / 'stoop_10kg'
 
 
+def params_file_for_tests() -> str:
+    """The shipped parameter file, with a watchdog timeout that outlasts a test machine's pauses.
+
+    At a play rate of 0.25 the default 20 ms of bag time are 80 ms of wall time, which
+    a loaded machine can stall for; a trip would then (rightly) change the command.
+    """
+    share = get_package_share_directory('ergoskel_bringup')
+    doc = yaml.safe_load(Path(share, 'config', 'ergoskel.yaml').read_text())
+    doc['safety']['ros__parameters']['stale_timeout_s'] = 0.1
+    out = Path(tempfile.mkdtemp(prefix='ergoskel_test_')) / 'params.yaml'
+    out.write_text(yaml.safe_dump(doc))
+    return str(out)
+
+
 def launch_graph(bag: Path) -> LaunchDescription:
     """The shipped launch file with a bag to play, and ReadyToTest."""
     launch_file = os.path.join(get_package_share_directory('ergoskel_bringup'), 'launch',
@@ -45,7 +61,7 @@ def launch_graph(bag: Path) -> LaunchDescription:
     return LaunchDescription([
         IncludeLaunchDescription(PythonLaunchDescriptionSource(launch_file), launch_arguments={
             'bag': str(bag), 'rate': str(RATE), 'play_delay': str(PLAY_DELAY_S),
-            'drain_s': '600'}.items()),
+            'drain_s': '600', 'params_file': params_file_for_tests()}.items()),
         ReadyToTest(),
     ])
 

@@ -4,10 +4,10 @@
     /motor/joint_state (JointState, effort) ───┤     x current A, y torque error N.m)
     /safety/motor_command (Vector3Stamped, x) ─┘
 
-Sample k is computed once the motor has answered command k-1 (its delivered
-torque) and the supervisor's current for k-1 is in (the integrator tracks
-what the drive really got), so the loop runs in the replay's order whatever
-the topic timing (see ergoskel_common.sync).
+Sample k is computed once the motor has answered command k-1, so the loop
+runs in the replay's order whatever the topic timing (see
+ergoskel_common.sync); the integrator tracks the current the supervisor
+really let through for k-1.
 """
 
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
@@ -18,7 +18,7 @@ from ergoskel_common import contract as C
 from ergoskel_common.ros_io import STREAM_QOS, stamp_ns, vector
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
-from ergoskel_common.sync import Joiner, LoopGate
+from ergoskel_common.sync import LoopGate
 
 from .pid import Pid, PidParams
 
@@ -31,25 +31,31 @@ class PidNode(Node):
         self.params = StageParameters(self, PidParams, on_change=self.pid.set_params)
         self.pid.set_params(self.params.config)
         self.gate = LoopGate()
-        self.answer = Joiner(exact=('torque', 'applied'))  # the motor's and the supervisor's
+        self.applied = {}  # stamp -> the current the supervisor let through (the latest 100)
         self.current_pub = self.create_publisher(Vector3Stamped, C.CURRENT_COMMAND, STREAM_QOS)
         self.create_subscription(WrenchStamped, C.TORQUE_COMMAND, self.on_setpoint, STREAM_QOS)
-        self.create_subscription(JointState, C.MOTOR_JOINT, lambda m: self.on_answer(
-            'torque', m, m.effort[0]), STREAM_QOS)
-        self.create_subscription(Vector3Stamped, C.SAFETY_COMMAND, lambda m: self.on_answer(
-            'applied', m, m.vector.x), STREAM_QOS)
+        self.create_subscription(JointState, C.MOTOR_JOINT, self.on_measured, STREAM_QOS)
+        self.create_subscription(Vector3Stamped, C.SAFETY_COMMAND, self.on_applied, STREAM_QOS)
 
     def on_setpoint(self, msg):
         self.act(self.gate.setpoint(stamp_ns(msg), msg.wrench.torque.x))
 
-    def on_answer(self, key, msg, value):
-        for t, s in self.answer.add(key, stamp_ns(msg), value):
-            self.act(self.gate.measurement(t, (s['torque'], s['applied'])))
+    def on_measured(self, msg):
+        self.act(self.gate.measurement(stamp_ns(msg), (stamp_ns(msg), msg.effort[0])))
+
+    def on_applied(self, msg):
+        self.applied[stamp_ns(msg)] = msg.vector.x
+        while len(self.applied) > 100:
+            del self.applied[min(self.applied)]
 
     def act(self, samples):
         for t, setpoint_nm, answer in samples:
-            measured_nm, applied_a = (0.0, None) if answer is None else answer
-            current_a = self.pid.step(setpoint_nm, measured_nm, applied_a)
+            # The loop waits for the motor only. The supervisor's current for k-1 has
+            # nearly always come in by now; if not, the integrator skips one tracking
+            # step. While the command goes through unchanged tracking adds exactly 0,
+            # so the order these arrive in never changes a normal run.
+            answered_t, measured_nm = (None, 0.0) if answer is None else answer
+            current_a = self.pid.step(setpoint_nm, measured_nm, self.applied.get(answered_t))
             self.current_pub.publish(vector(t, C.HIP_FRAME, x=current_a,
                                             y=setpoint_nm - measured_nm))
 

@@ -10,7 +10,8 @@
 Sample k is judged once the drive has answered k-1, as in the replay. A
 watchdog timer keeps the supervisor stepping when samples stop coming: after
 ``stale_timeout_s`` of silence on the node's clock it trips and publishes the
-ramp to zero, one command per sample period, stamped on from the last sample.
+ramp to zero, one command per sample period, stamped on from the last sample
+half a period off the sample grid.
 """
 
 import math
@@ -129,7 +130,11 @@ class SafetyNode(Node):
         period_ns = int(round(p.sample_period_s * 1e9))
         due = t0 + int(silent_s * 1e9)
         limit = t0 + int(math.ceil((p.zero_within_s + 0.01) / p.sample_period_s)) * period_ns
-        t = self.published
+        # Ticks half a period off the sample grid: a late sample never shares a stamp with
+        # one, so the drive never gets two commands stamped alike.
+        t = max(self.published, t0 + period_ns // 2 - period_ns)
+        if (t - t0) % period_ns == 0:
+            t += period_ns // 2 - period_ns
         while t + period_ns <= min(due, limit):  # stop once the ramp has surely reached zero
             t += period_ns
             self.step(t, command, int(Fault.STALE_INPUT), torso, hip, hip_rate,

@@ -102,7 +102,8 @@ def test_the_watchdog_ramps_to_zero_when_samples_stop(rig):
     assert time.monotonic() < end
     cmds = probe.got[C.SAFETY_COMMAND][59:]
     stamps = [stamp_ns(m) for m in cmds]
-    assert stamps == list(range(60 * MS, 60 * MS + len(cmds) * MS, MS))   # one per period
+    # One per period, half a period off the sample grid (a late sample never collides).
+    assert stamps == list(range(59 * MS + MS // 2, 59 * MS + MS // 2 + len(cmds) * MS, MS))
     steps = -np.diff([peak] + [m.vector.x for m in cmds])
     assert np.all(steps <= p.stop_rate_a_per_s * 1e-3 + 1e-9)
     assert node.sup.latched and 'stale_input' in [

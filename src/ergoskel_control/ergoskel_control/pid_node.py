@@ -45,8 +45,8 @@ class PidNode(Node):
 
     def on_applied(self, msg):
         self.applied[stamp_ns(msg)] = msg.vector.x
-        while len(self.applied) > 100:
-            del self.applied[min(self.applied)]
+        if len(self.applied) > 100:  # oldest first: dicts keep the order stamps came in
+            del self.applied[next(iter(self.applied))]
 
     def act(self, samples):
         for t, setpoint_nm, answer in samples:

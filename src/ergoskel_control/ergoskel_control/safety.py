@@ -269,6 +269,16 @@ class Event:
     faults: int          # the fault bits it concerns
     message: str
 
+    @property
+    def level(self) -> int:
+        """The diagnostic_msgs/DiagnosticStatus level: ERROR a trip, WARN a refusal, OK a re-arm."""
+        return {'trip': 2, 'rearm_refused': 1, 'rearm': 0}[self.kind]
+
+    def values(self) -> dict:
+        """The DiagnosticStatus key/values of this event."""
+        return {'event': self.kind, 'faults': ','.join(fault_names(self.faults)),
+                'stamp_ns': self.stamp_ns}
+
     def as_dict(self) -> dict:
         return {'stamp_ns': self.stamp_ns, 'kind': self.kind, 'faults': fault_names(self.faults),
                 'message': self.message}
@@ -295,9 +305,6 @@ class Supervisor:
         if self.latched & Fault.ESTOP:
             return ESTOPPED
         return STOPPED if self.latched else ARMED
-
-    def set_params(self, params: SafetyParams) -> None:
-        self.params = params
 
     def estop(self, stamp_ns: int, reason: str = 'emergency stop requested') -> None:
         """Latch the emergency stop; the next :meth:`step` ramps the current to zero."""

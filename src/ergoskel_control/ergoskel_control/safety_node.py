@@ -36,8 +36,6 @@ from .safety import ARMED, ESTOPPED, Fault, FrozenRun, SafetyParams, Supervisor,
     fault_names, frozen_flags, reading_faults
 
 COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)  # e-stop, diagnostics
-LEVEL = {'trip': DiagnosticStatus.ERROR, 'rearm': DiagnosticStatus.OK,
-         'rearm_refused': DiagnosticStatus.WARN}
 STATE = {ARMED: 'armed', 1: 'stopped', ESTOPPED: 'emergency stop'}
 
 
@@ -161,9 +159,7 @@ class SafetyNode(Node):
 
     def report(self, t):
         for e in self.sup.events[self.reported:]:
-            self.diag_pub.publish(self.status(t, LEVEL[e.kind], e.message,
-                                              event=e.kind, faults=','.join(fault_names(e.faults)),
-                                              stamp_ns=e.stamp_ns))
+            self.diag_pub.publish(self.status(t, bytes([e.level]), e.message, **e.values()))
             if e.kind == 'trip':
                 self.get_logger().error(f'trip: {e.message}')
         self.reported = len(self.sup.events)

@@ -34,6 +34,7 @@ from ergoskel_estimation import hd, kinematics
 from ergoskel_sensing import cop, insole
 
 from . import topics as T
+from .align import held
 from .bagio import BagError, read_topics
 from .graph import GraphParams
 
@@ -84,19 +85,14 @@ def fit_sensor_curves(bag: Path, order: int, p: insole.InsoleParams
     return polys, r2s, used
 
 
-def _zoh(stamps, values, at):
-    i = np.clip(np.searchsorted(stamps, at, side='right') - 1, 0, None)
-    return values[i]
-
-
 def _sole_cop_truth(cols: dict, at: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Plate force [N] and plate COP in the insole frame [m] at the stamps ``at``."""
     w = cols[T.FORCEPLATE_WRENCH.name]
     c = cols[T.FORCEPLATE_COP.name]
     heel = cols[T.MARKER_TOPICS['RHEE'].name]
-    fz = _zoh(w['stamp_ns'], w['fz'], at)
-    cop_y = _zoh(c['stamp_ns'], c['y'], at)
-    return fz, cop_y - _zoh(heel['stamp_ns'], heel['y'], at)
+    fz = held(w['stamp_ns'], w['fz'], at)
+    cop_y = held(c['stamp_ns'], c['y'], at)
+    return fz, cop_y - held(heel['stamp_ns'], heel['y'], at)
 
 
 def fit_offset_and_weights(bag: Path, p: GraphParams) -> tuple[float, tuple, float, int]:
@@ -134,11 +130,11 @@ def hd_samples(bag: Path, p: GraphParams) -> tuple[np.ndarray, ...]:
     total = insole.total_force(forces, p.insole)
     cop_m = cop.cop_x(forces, p.cop)
     j = cols[T.JOINT_STATES.name]
-    theta = _zoh(j['stamp_ns'], j['torso_flexion_rad'], t)
+    theta = held(j['stamp_ns'], j['torso_flexion_rad'], t)
 
     def marker(name):
         m = cols[T.MARKER_TOPICS[name].name]
-        return np.column_stack([_zoh(m['stamp_ns'], m[a], t) for a in 'xyz'])
+        return np.column_stack([held(m['stamp_ns'], m[a], t) for a in 'xyz'])
 
     truth = kinematics.hd_m(marker('RFIN'), kinematics.pelvis(marker('RASI'), marker('RPSI')))
     return total, cop_m, theta, truth

@@ -94,12 +94,9 @@ def _calibrate(args) -> int:
 
 def _lift_bags(given) -> list[Path]:
     """The bags named, or every lift bag in ./bags (those with device angles and markers)."""
-    from .synth import LIBRARY, LIFTS, LiftSpec
+    from .synth import LIFT_TRIALS
 
-    if given:
-        return [Path(b) for b in given]
-    return [Path('bags') / n for n, s in LIBRARY.items()
-            if isinstance(s, LiftSpec) and s.posture in LIFTS]
+    return [Path(b) for b in given] or [Path('bags') / n for n in LIFT_TRIALS]
 
 
 def _validate(args) -> int:

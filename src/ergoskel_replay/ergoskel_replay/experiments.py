@@ -26,7 +26,7 @@ from . import topics as T
 from .bagio import atomic_dir, read_topics
 from .graph import GraphParams, run
 from .replay import at_bag_rate, check_inputs
-from .report import summarize, torque_figure
+from .report import pyplot, summarize, torque_figure
 
 ASSISTS = (25.0, 50.0, 75.0, 100.0)
 
@@ -63,11 +63,7 @@ def run_bag(bag: Path, params: GraphParams, assists=ASSISTS) -> tuple[list[Row],
 
 
 def _plots(out: Path, runs: dict[str, dict], rows: list[Row]) -> list[str]:
-    import matplotlib
-
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     names = []
 
     def save(fig, name):

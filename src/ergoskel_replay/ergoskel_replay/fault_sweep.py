@@ -30,6 +30,7 @@ import numpy as np
 from rosbags.rosbag2 import Reader
 
 from . import topics as T
+from .align import held
 from .bagio import read_topics
 from .faults import FaultSpec
 from .graph import GraphParams
@@ -56,8 +57,6 @@ COMBINED = [
     ('dropout:joints@{t}+0.3', 'nan:insole@{t1}+0.05'),
     ('param:pid.kp=10@{t0}', 'param:pid.ki=1000@{t0}', 'spike:joints@{t}+0.005'),
 ]
-# Faults the supervisor must see, and how long it may take to see them [s].
-UNDETECTED = ('param', 'rearm', 'freeze:joints')
 
 
 def detection_delay_s(spec: FaultSpec, params: GraphParams) -> float | None:
@@ -77,11 +76,6 @@ class RunResult:
     faults: tuple[str, ...]
     ticks: int
     violations: list[str]
-
-
-def _zoh(stamps, values, at):
-    i = np.searchsorted(stamps, at, side='right') - 1
-    return values[np.maximum(i, 0)]
 
 
 def violations(sig: dict, clean: dict, specs: Sequence[FaultSpec], params: GraphParams
@@ -108,7 +102,7 @@ def violations(sig: dict, clean: dict, specs: Sequence[FaultSpec], params: Graph
            & (i == -sp.max_upright_flexing_a) & (np.abs(i) < np.abs(np.roll(i, 1))))
     bad((step > sp.rate_a_per_s * dt + 1e-9) & ~cut, 'current changed faster than the rate limit')
     jt = clean[T.JOINT_STATES.name]
-    torso = _zoh(jt['stamp_ns'], jt['torso_flexion_rad'], t)
+    torso = held(jt['stamp_ns'], jt['torso_flexion_rad'], t)
     bad((np.abs(torso) <= sp.upright_rad) & (i < -sp.max_upright_flexing_a - 1e-9),
         'flexing current while upright')
 

@@ -41,6 +41,7 @@ from ergoskel_motor_sim.dc_motor import DcMotor, MotorParams
 from ergoskel_sensing import cop, insole
 
 from . import topics as T
+from .align import held, held_index, in_stamp_order
 
 # ROS node name -> the parameter class of its stage.
 NODE_PARAMS = {'insole': insole.InsoleParams, 'cop': cop.CopParams, 'hd': hd.HdParams,
@@ -112,26 +113,23 @@ def _in_stamp_order(cols: dict) -> tuple[dict, np.ndarray]:
     seen = np.maximum.accumulate(t)
     late = np.zeros(t.size, dtype=bool)
     late[1:] = t[1:] <= seen[:-1]
-    order = np.argsort(t, kind='stable')
-    ts = t[order]
-    first = np.ones(ts.size, dtype=bool)
-    first[1:] = ts[1:] != ts[:-1]
-    return {k: v[order[first]] for k, v in cols.items()}, seen[:-1][late[1:]]
+    return in_stamp_order(cols), seen[:-1][late[1:]]
 
 
 def sample_clock(t_ns: np.ndarray, period_ns: int, max_fill: int
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Tick stamps over insole stamps ``t_ns`` (sorted, unique), with watchdog ticks in gaps.
 
     Returns the ticks, the insole sample each holds (its own, or the last
-    before a gap) and a flag per tick for a clock fault: the sample came
-    sooner than half a period after the last, or after a gap longer than
-    ``max_fill`` watchdog ticks could cover.
+    before a gap), whether the tick is that sample's own (not a watchdog
+    tick), and a flag per tick for a clock fault: the sample came sooner than
+    half a period after the last, or after a gap longer than ``max_fill``
+    watchdog ticks could cover.
     """
     n = t_ns.size
     if n == 0:
         z = np.zeros(0, dtype=np.int64)
-        return z, z, np.zeros(0, dtype=bool)
+        return z, z, np.zeros(0, dtype=bool), np.zeros(0, dtype=bool)
     gaps = np.diff(t_ns)
     fill = np.zeros(n, dtype=np.int64)
     fill[:-1] = np.clip(np.rint(gaps / period_ns).astype(np.int64) - 1, 0, max_fill)
@@ -141,7 +139,8 @@ def sample_clock(t_ns: np.ndarray, period_ns: int, max_fill: int
     ticks = t_ns[src] + offset * period_ns
     jump = np.zeros(n, dtype=bool)
     jump[1:] = (gaps < period_ns // 2) | (gaps > (fill[:-1] + 1.5) * period_ns)
-    return ticks, src, jump[src] & (offset == 0)
+    real = offset == 0
+    return ticks, src, real, jump[src] & real
 
 
 def estimate(voltage: np.ndarray, theta: np.ndarray, alpha: np.ndarray, p: GraphParams
@@ -179,22 +178,18 @@ def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
     sp = params.safety
     period_ns = int(round(params.pid.sample_period_s * 1e9))
     max_fill = int(math.ceil(sp.zero_within_s / params.pid.sample_period_s)) + 10
-    ticks, src, jump = sample_clock(volts['stamp_ns'], period_ns, max_fill)
+    ticks, src, real, jump = sample_clock(volts['stamp_ns'], period_ns, max_fill)
     jt = joints['stamp_ns']
-    ji = np.searchsorted(jt, ticks, side='right') - 1
+    ji = held_index(jt, ticks)
     keep = ji >= 0
-    ticks, src, jump, ji = ticks[keep], src[keep], jump[keep], ji[keep]
-    real = np.zeros(ticks.size, dtype=bool)
-    real[1:] = src[1:] != src[:-1]
-    if ticks.size:
-        real[0] = True
+    ticks, src, real, jump, ji = ticks[keep], src[keep], real[keep], jump[keep], ji[keep]
 
     voltage = np.column_stack([volts[f'voltage{i}'][src] for i in range(T.SENSOR_COUNT)])
     theta = joints['torso_flexion_rad'][ji]
     alpha = joints['hip_flexion_rad'][ji]
     alpha_dot = joints['hip_velocity_rad_s'][ji]
-    pi = np.maximum(np.searchsorted(plant['stamp_ns'], ticks, side='right') - 1, 0)
-    plant_rate = plant['hip_velocity_rad_s'][pi] if plant['stamp_ns'].size else np.zeros(0)
+    plant_rate = (held(plant['stamp_ns'], plant['hip_velocity_rad_s'], ticks)
+                  if plant['stamp_ns'].size else np.zeros(0))
 
     # The memoryless stages, piecewise where the schedule changes their parameters.
     schedule = tuple(sorted(schedule, key=lambda e: e.stamp_ns))
@@ -255,8 +250,9 @@ def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
                 sup.rearm(t)
             else:
                 p_loop = p_loop.updated(ev.node, dict(ev.values))
-                {'pid': pid.set_params, 'safety': sup.set_params,
-                 'motor': motor.set_params}[ev.node](getattr(p_loop, ev.node))
+                # Safety parameters are all read-only: updated() refuses them.
+                {'pid': pid.set_params, 'motor': motor.set_params}[ev.node](
+                    getattr(p_loop, ev.node))
         if is_real:
             err[k] = tau_star - tau_meas
             i_cmd = pid_step(tau_star, tau_meas, i_applied)

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ergoskel_control.safety import ARMED, ESTOPPED, Fault, fault_names
+from ergoskel_control.safety import ARMED, ESTOPPED, Fault
 
 from . import topics as T
 
@@ -66,12 +66,9 @@ def safety_summary(sig: dict, params) -> dict:
 
 
 def diagnostics(sig: dict) -> list[tuple[str, str, int, object]]:
-    """The supervisor's events as /diagnostics messages (ERROR on a trip, OK on a re-arm)."""
-    level = {'trip': 2, 'rearm': 0, 'rearm_refused': 1}  # DiagnosticStatus ERROR / OK / WARN
+    """The supervisor's events as /diagnostics messages, as the safety node publishes them."""
     return [(T.DIAGNOSTICS_TOPIC, T.DIAGNOSTIC_ARRAY, e.stamp_ns,
-             T.diagnostic(e.stamp_ns, level[e.kind], e.message,
-                          {'event': e.kind, 'faults': ','.join(fault_names(e.faults)),
-                           'stamp_ns': e.stamp_ns}))
+             T.diagnostic(e.stamp_ns, e.level, e.message, e.values()))
             for e in sig['safety_events']]
 
 
@@ -109,7 +106,8 @@ def figures(sig: dict, out_dir: Path) -> list[Path]:
             estimation_figure(sig, out_dir / 'estimation.png')]
 
 
-def _pyplot():
+def pyplot():
+    """matplotlib's pyplot on the Agg backend: figures are files here, never windows."""
     import matplotlib
 
     matplotlib.use('Agg')
@@ -119,7 +117,7 @@ def _pyplot():
 
 def torque_figure(sig: dict, path: Path) -> Path:
     """Torque, torque error, current and speed against time, as the seed's Figure 27."""
-    plt = _pyplot()
+    plt = pyplot()
     t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
     fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True, constrained_layout=True)
     ax[0].plot(t, sig['body_torque_nm'], label='required, tau_1', lw=1)
@@ -149,7 +147,7 @@ def torque_figure(sig: dict, path: Path) -> Path:
 
 def estimation_figure(sig: dict, path: Path) -> Path:
     """Angles, insole forces, COP and HD, and BCF against time."""
-    plt = _pyplot()
+    plt = pyplot()
     t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
     fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True, constrained_layout=True)
     ax[0].plot(t, np.degrees(sig['torso_flexion_rad']), label='torso flexion', lw=1)

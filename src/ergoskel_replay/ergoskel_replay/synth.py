@@ -343,6 +343,10 @@ LIBRARY = {
 }
 
 
+LIFT_TRIALS = tuple(name for name, spec in LIBRARY.items()
+                    if isinstance(spec, LiftSpec) and spec.posture in LIFTS)
+
+
 def write_library(folder) -> list[str]:
     """(Re)write every bag of :data:`LIBRARY` into ``folder``; other files are left alone.
 

@@ -41,8 +41,10 @@ from ergoskel_estimation import hd, kinematics
 from ergoskel_sensing import cop, insole
 
 from . import topics as T
+from .align import held_index, in_stamp_order
 from .bagio import BagError, atomic_dir, read_topics
 from .graph import GraphParams
+from .report import pyplot
 
 HD_MIN_TORSO_FLEXION_RAD = math.radians(5.0)
 _HOLD_PERIODS = 2.0  # a held value older than this many of its topic's periods is missing
@@ -136,20 +138,11 @@ def agreement(estimate, truth, name: str, unit: str, saturated=None) -> Agreemen
                      saturated_share=float(np.mean(sat)))
 
 
-def _sorted(cols: dict) -> dict:
-    """A topic's messages in stamp order, repeated stamps dropped (the first kept)."""
-    order = np.argsort(cols['stamp_ns'], kind='stable')
-    t = cols['stamp_ns'][order]
-    first = np.ones(t.size, dtype=bool)
-    first[1:] = t[1:] != t[:-1]
-    return {k: v[order[first]] for k, v in cols.items()}
-
-
 def _held(cols: dict, ticks_ns: np.ndarray, signals: Sequence[str]) -> np.ndarray:
     """``signals`` of a topic at ``ticks_ns`` by zero-order hold, NaN where none is fresh."""
-    cols = _sorted(cols)
+    cols = in_stamp_order(cols)
     t = cols['stamp_ns']
-    i = np.searchsorted(t, ticks_ns, side='right') - 1
+    i = held_index(t, ticks_ns)
     j = np.maximum(i, 0)
     period = float(np.median(np.diff(t))) if t.size > 1 else math.inf
     fresh = (i >= 0) & (ticks_ns - t[j] <= _HOLD_PERIODS * period)
@@ -159,7 +152,7 @@ def _held(cols: dict, ticks_ns: np.ndarray, signals: Sequence[str]) -> np.ndarra
 def _trial(bag: Path, params: GraphParams) -> tuple[np.ndarray, dict]:
     """Time [s] on the insole clock and {quantity: (estimate, truth, saturated)}, SI units."""
     cols = read_topics(bag, VALIDATE_TOPICS)
-    volts = _sorted(cols[T.INSOLE_VOLTAGE.name])
+    volts = in_stamp_order(cols[T.INSOLE_VOLTAGE.name])
     ticks = volts['stamp_ns']
     voltage = np.stack([volts[f'voltage{i}'] for i in range(T.SENSOR_COUNT)], -1)
     with np.errstate(invalid='ignore', over='ignore'):  # NaN voltages give NaN, dropped later
@@ -278,11 +271,7 @@ def _report(bags: list[Path], sizes: list[int], pooled: dict, per_bag: dict,
 def _figures(out_dir: Path, first: tuple[str, np.ndarray, dict], pooled_pairs: dict,
              pooled: dict) -> dict[str, list[tuple[str, Path]]]:
     """Per quantity: time series (first bag), Bland-Altman and scatter (all bags)."""
-    import matplotlib
-
-    matplotlib.use('Agg')
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     name, t_s, pairs = first
     out = {}
     for q in QUANTITIES:

@@ -18,13 +18,12 @@ from ergoskel_replay.fault_sweep import format_table, sweep, violations
 from ergoskel_replay.faults import FaultSpec, inject
 from ergoskel_replay.graph import GraphParams, run
 
-from ergoskel_replay.synth import LIBRARY, LIFTS, LiftSpec  # noqa: E402
+from ergoskel_replay.synth import LIFT_TRIALS  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[3]
 # Every bundled lift (the calibration trials are 100 Hz bench and standing tests, not a task
 # the motor assists).
-BAGS = [REPO / 'bags' / name for name, spec in LIBRARY.items()
-        if isinstance(spec, LiftSpec) and spec.posture in LIFTS]
+BAGS = [REPO / 'bags' / name for name in LIFT_TRIALS]
 
 
 def test_every_fault_on_every_trial_breaks_no_guarantee(capsys):

@@ -1,12 +1,20 @@
-"""Messages of the ergoskel contract to and from plain numbers (rclpy glue).
+"""Messages of the ergoskel contract to and from plain numbers, and the graph's subscriptions
+(rclpy glue).
 
 QoS: every topic of the graph is a 1 kHz stream whose every sample counts
 (the closed loop and the comparison with the replay need them all), so it is
 RELIABLE with a deep KEEP_LAST queue: a slow node falls behind for a moment
 instead of silently losing samples. VOLATILE: a late joiner gets no history.
+
+Subscriptions take every message queued at a wake-up (:func:`subscribe`): a
+wake-up costs far more than a take (about 15 us), so a node that fell behind
+catches up in one wake-up instead of one per sample (see ros_executor).
 """
 
 from __future__ import annotations
+
+import array
+import functools
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -16,9 +24,34 @@ from sensor_msgs.msg import JointState, PointCloud2, PointField
 from sensor_msgs_py import point_cloud2
 from std_msgs.msg import Header
 
+from .ros_executor import STREAM_MARK
+
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
+
+
+BATCH_MAX = 200  # messages taken per wake-up at most, so timers and services still get a turn
+
+
+def subscribe(node, msg_type, topic: str, on_messages, qos: QoSProfile = STREAM_QOS):
+    """Subscribe ``on_messages(list_of_messages)``: every message queued when it runs, oldest first.
+
+    The take is the one rclpy's executor and ``wait_for_message`` make.
+    """
+    def take_queued(first):
+        batch = [first]
+        with sub.handle:
+            while len(batch) < BATCH_MAX:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    break
+                batch.append(taken[0])
+        on_messages(batch)
+
+    sub = node.create_subscription(msg_type, topic, take_queued, qos)
+    setattr(sub, STREAM_MARK, True)  # StreamExecutor may call it directly
+    return sub
 
 
 def stamp_ns(msg) -> int:
@@ -64,15 +97,39 @@ def joint_values(msg: JointState, names) -> tuple[list[float], list[float]]:
     return [msg.position[i] for i in idx], [msg.velocity[i] for i in idx]
 
 
-def cloud(t_ns: int, frame: str, field_names, rows: np.ndarray) -> PointCloud2:
-    """A PointCloud2 of FLOAT64 fields, one point per row."""
+@functools.lru_cache(maxsize=None)
+def _layout(field_names: tuple) -> tuple[list, np.dtype]:
     fields = [PointField(name=n, offset=8 * k, datatype=PointField.FLOAT64, count=1)
               for k, n in enumerate(field_names)]
-    return point_cloud2.create_cloud(header(t_ns, frame), fields,
-                                     np.asarray(rows, dtype=np.float64))
+    return fields, point_cloud2.dtype_from_fields(fields)
+
+
+def _packed_float64(msg: PointCloud2) -> bool:
+    """Whether ``msg`` is the layout :func:`cloud` writes: little-endian FLOAT64 fields, packed."""
+    f8 = PointField.FLOAT64
+    return (not msg.is_bigendian and msg.point_step == 8 * len(msg.fields)
+            and len(msg.data) == msg.point_step * msg.width * msg.height
+            and all(f.datatype == f8 and f.count == 1 and f.offset == 8 * k
+                    for k, f in enumerate(msg.fields)))
+
+
+def cloud(t_ns: int, frame: str, field_names, rows: np.ndarray) -> PointCloud2:
+    """A PointCloud2 of FLOAT64 fields, one point per row: ``create_cloud``'s message, with
+    the field layout made once (this runs once a sample on the 1 kHz path)."""
+    fields, dtype = _layout(tuple(field_names))
+    data = np.ascontiguousarray(rows, dtype='<f8')
+    n = data.shape[0]
+    return PointCloud2(header=header(t_ns, frame), height=1, width=n, fields=fields,
+                       is_bigendian=False, point_step=dtype.itemsize,
+                       row_step=dtype.itemsize * n, data=array.array('B', data.tobytes()),
+                       is_dense=False)
 
 
 def cloud_columns(msg: PointCloud2, field_names) -> np.ndarray:
     """Fields of every point as float64 columns, shape (points, fields)."""
+    names = [f.name for f in msg.fields]
+    if _packed_float64(msg) and all(n in names for n in field_names):
+        table = np.frombuffer(msg.data, dtype='<f8').reshape(-1, len(names))
+        return table[:, [names.index(n) for n in field_names]]
     return np.asarray(point_cloud2.read_points_numpy(msg, field_names=list(field_names)),
                       dtype=np.float64)

@@ -1,6 +1,6 @@
 """Every node's ``main``: init, spin until Ctrl-C or launch shutdown, clean up (rclpy glue).
 
-The shape of ``demo_nodes_py``'s mains, written once.
+The shape of ``demo_nodes_py``'s mains, written once, on the :class:`StreamExecutor`.
 """
 
 from __future__ import annotations
@@ -8,15 +8,22 @@ from __future__ import annotations
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
+from .ros_executor import StreamExecutor
 
-def spin(node_class, args=None) -> None:
-    """Run one node of ``node_class`` (a no-argument ``rclpy.node.Node`` subclass)."""
+
+def spin(*node_classes, args=None) -> None:
+    """Run one node of each of ``node_classes`` (no-argument ``rclpy.node.Node`` subclasses)."""
     rclpy.init(args=args)
-    node = node_class()
+    nodes = [cls() for cls in node_classes]
+    executor = StreamExecutor()
+    for node in nodes:
+        executor.add_node(node)
     try:
-        rclpy.spin(node)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        node.destroy_node()
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
         rclpy.try_shutdown()

@@ -8,10 +8,9 @@ from __future__ import annotations
 import time
 
 import rclpy
-from rclpy.executors import SingleThreadedExecutor
 
+from .ros_executor import StreamExecutor
 from .ros_io import STREAM_QOS
-
 
 
 class Probe:
@@ -25,7 +24,7 @@ class Probe:
         for topic, msg_type in outputs.items():
             self.probe.create_subscription(msg_type, topic, self.got[topic].append, STREAM_QOS)
         self.pubs = {t: self.probe.create_publisher(m, t, STREAM_QOS) for t, m in inputs.items()}
-        self.executor = SingleThreadedExecutor()
+        self.executor = StreamExecutor()
         self.executor.add_node(node)
         self.executor.add_node(self.probe)
         self.spin_until(lambda: all(p.get_subscription_count() > 0 for p in self.pubs.values())

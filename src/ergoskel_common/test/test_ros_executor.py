@@ -1,0 +1,64 @@
+"""StreamExecutor under real rclpy: streams taken in order and whole, timers and services served."""
+
+import time
+
+import pytest
+
+rclpy = pytest.importorskip(
+    'rclpy', reason='rclpy (ROS 2 Jazzy) is not installed here: executor tests need the real rclpy')
+
+from geometry_msgs.msg import Vector3Stamped  # noqa: E402
+from std_srvs.srv import Trigger  # noqa: E402
+
+from ergoskel_common.ros_executor import StreamExecutor  # noqa: E402
+from ergoskel_common.ros_io import STREAM_QOS, stamp_ns, subscribe, vector  # noqa: E402
+
+
+@pytest.fixture
+def ros():
+    rclpy.init()
+    yield
+    rclpy.shutdown()
+
+
+def spin_until(executor, done, timeout_s=10.0):
+    end = time.monotonic() + timeout_s
+    while not done():
+        assert time.monotonic() < end, 'condition not met in time'
+        executor.spin_once(timeout_sec=0.01)
+
+
+def test_streams_come_whole_and_in_order_beside_timers_and_services(ros):
+    node = rclpy.create_node('under_test')
+    peer = rclpy.create_node('peer')
+    batches, plain, ticks = [], [], []
+    subscribe(node, Vector3Stamped, '/a', batches.append)
+    node.create_subscription(Vector3Stamped, '/b', plain.append, STREAM_QOS)  # not a stream
+    node.create_timer(0.005, lambda: ticks.append(1))
+    node.create_service(Trigger, '/poke', lambda req, res: setattr(res, 'success', True) or res)
+    pub_a = peer.create_publisher(Vector3Stamped, '/a', STREAM_QOS)
+    pub_b = peer.create_publisher(Vector3Stamped, '/b', STREAM_QOS)
+    client = peer.create_client(Trigger, '/poke')
+    executor = StreamExecutor()
+    executor.add_node(node)
+    executor.add_node(peer)
+    try:
+        spin_until(executor, lambda: pub_a.get_subscription_count() and
+                   pub_b.get_subscription_count() and client.service_is_ready())
+        for k in range(300):  # queued before the node runs: more than one take per wake-up
+            pub_a.publish(vector(k, 'f', x=float(k)))
+        pub_b.publish(vector(7, 'f'))
+        spin_until(executor, lambda: sum(map(len, batches)) == 300 and plain)
+        got = [stamp_ns(m) for batch in batches for m in batch]
+        assert got == list(range(300))                  # every message once, in order
+        assert max(map(len, batches)) > 1               # taken together, not one wake-up each
+        assert stamp_ns(plain[0]) == 7                  # another subscription: the stock path
+        future = client.call_async(Trigger.Request())
+        spin_until(executor, future.done)
+        assert future.result().success
+        n = len(ticks)
+        spin_until(executor, lambda: len(ticks) >= n + 3)  # the timer keeps firing
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        peer.destroy_node()

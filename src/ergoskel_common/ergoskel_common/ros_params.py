@@ -2,7 +2,7 @@
 
 Each field of the stage's config class becomes a parameter with a
 ``ParameterDescriptor``: the description carries the unit, floats get a
-``floating_point_range``, and read-only fields are read-only. A change
+``floating_point_range`` and integers an ``integer_range``, and read-only fields are read-only. A change
 (``ros2 param set``) is validated whole by the same :func:`build` the replay
 uses; a refused value returns its reason to the caller and changes nothing,
 an accepted one takes effect on the next sample.
@@ -12,7 +12,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, \
+    SetParametersResult
 
 from .params import ParamError, build, infos
 
@@ -36,6 +37,10 @@ class StageParameters:
             if isinstance(info.default, float) and info.low is not None:
                 desc.floating_point_range = [FloatingPointRange(
                     from_value=float(info.low), to_value=float(info.high), step=0.0)]
+            elif isinstance(info.default, int) and not isinstance(info.default, bool) \
+                    and info.low is not None:
+                desc.integer_range = [IntegerRange(
+                    from_value=int(info.low), to_value=int(info.high), step=1)]
             elif isinstance(info.default, tuple) and info.low is not None:
                 desc.additional_constraints = f'each element in [{info.low:g}, {info.high:g}]'
             default = list(info.default) if isinstance(info.default, tuple) else info.default

@@ -10,7 +10,8 @@ node compute exactly what ``ergoskel replay`` computes for the same sample:
   only once a hold input has been seen at or after its stamp, so a late
   message can never change the value it was given.
 * :class:`LoopGate` orders the closed loop: the controller's command for
-  sample k waits for the measurement that answered its command for k-1.
+  sample k waits for the measurement that answered its command for k-1, for
+  a bounded number of samples.
 
 Both release samples in stamp order and bound what they keep; pure Python,
 no ROS.
@@ -83,28 +84,41 @@ class Joiner:
 
 
 class LoopGate:
-    """Release setpoint k once the measurement for command k-1 is in."""
+    """Release setpoint k once the measurement for command k-1 is in, or once ``max_wait``
+    later setpoints queue behind it: then with the newest measurement there is.
 
-    def __init__(self, max_pending: int = 5000):
+    Waiting keeps the live loop in the replay's order; the bound keeps a loop
+    that cannot keep up from falling further and further behind its inputs.
+    ``late`` counts the setpoints released without their answer.
+    """
+
+    def __init__(self, max_wait: int, max_pending: int = 5000):
+        self._max_wait = max_wait
         self._queue: deque = deque(maxlen=max_pending)
         self._waiting_for: int | None = None  # stamp of the command awaiting its answer
+        self._measured_at: int | None = None  # stamp of the newest measurement
         self._measurement: Any = None
+        self.late = 0
 
     def setpoint(self, stamp_ns: int, value: Any) -> list[tuple[int, Any, Any]]:
-        """Offer a setpoint; returns (stamp, setpoint, last measurement) to act on now."""
+        """Offer a setpoint; returns (stamp, setpoint, measurement) to act on now, in order."""
         self._queue.append((stamp_ns, value))
         return self._release()
 
     def measurement(self, stamp_ns: int, value: Any) -> list[tuple[int, Any, Any]]:
-        """Offer the measurement stamped with the command it answers."""
+        """Offer a measurement, stamped with the command it answers."""
+        if self._measured_at is None or stamp_ns > self._measured_at:
+            self._measured_at, self._measurement = stamp_ns, value
         if stamp_ns == self._waiting_for:
-            self._measurement = value
             self._waiting_for = None
         return self._release()
 
     def _release(self) -> list[tuple[int, Any, Any]]:
-        if self._waiting_for is not None or not self._queue:
-            return []
-        stamp, value = self._queue.popleft()
-        self._waiting_for = stamp
-        return [(stamp, value, self._measurement)]
+        out = []
+        while self._queue and (self._waiting_for is None
+                               or len(self._queue) > self._max_wait):
+            self.late += self._waiting_for is not None
+            stamp, value = self._queue.popleft()
+            self._waiting_for = stamp
+            out.append((stamp, value, self._measurement))
+        return out

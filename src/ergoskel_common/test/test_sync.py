@@ -56,10 +56,30 @@ def test_pending_is_bounded():
 
 
 def test_loop_gate_orders_the_closed_loop():
-    g = LoopGate()
+    g = LoopGate(max_wait=5)
     assert g.setpoint(0, 's0') == [(0, 's0', None)]       # first sample: no measurement yet
     assert g.setpoint(1, 's1') == []                       # waits for the answer to 0
-    assert g.measurement(7, 'm?') == []                    # not the awaited stamp
     assert g.measurement(0, 'm0') == [(1, 's1', 'm0')]
     assert g.measurement(1, 'm1') == []                    # nothing queued
     assert g.setpoint(2, 's2') == [(2, 's2', 'm1')]
+    assert g.late == 0
+
+
+def test_loop_gate_waits_a_bounded_number_of_samples():
+    g = LoopGate(max_wait=2)
+    assert g.setpoint(0, 's0') == [(0, 's0', None)]
+    assert g.setpoint(1, 's1') == [] and g.setpoint(2, 's2') == []
+    # A third setpoint behind the unanswered command: the oldest goes, without its answer.
+    assert g.setpoint(3, 's3') == [(1, 's1', None)]
+    assert g.late == 1
+    # The late answer to 0 is still the newest measurement; 1 is now the awaited one.
+    assert g.measurement(0, 'm0') == []
+    assert g.measurement(1, 'm1') == [(2, 's2', 'm1')]
+    assert g.measurement(0, 'stale') == []                 # older than m1: ignored
+    assert g.measurement(2, 'm2') == [(3, 's3', 'm2')]
+
+
+def test_loop_gate_with_no_wait_acts_on_the_newest_measurement():
+    g = LoopGate(max_wait=0)
+    assert [r[0] for r in g.setpoint(0, 's0') + g.setpoint(1, 's1')] == [0, 1]
+    assert g.measurement(1, 'm1') == [] and g.setpoint(2, 's2') == [(2, 's2', 'm1')]

@@ -6,8 +6,10 @@
 
 Sample k is computed once the motor has answered command k-1, so the loop
 runs in the replay's order whatever the topic timing (see
-ergoskel_common.sync); the integrator tracks the current the supervisor
-really let through for k-1.
+ergoskel_common.sync), unless ``loop_max_wait_samples`` setpoints queue
+behind it: then the loop is late and acts on the newest answer, so that its
+lag stays bounded. The integrator tracks the current the supervisor really
+let through for the command that answer belongs to.
 """
 
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
@@ -15,7 +17,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
-from ergoskel_common.ros_io import STREAM_QOS, stamp_ns, vector
+from ergoskel_common.ros_io import STREAM_QOS, stamp_ns, subscribe, vector
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import LoopGate
@@ -30,23 +32,28 @@ class PidNode(Node):
         self.pid = Pid()
         self.params = StageParameters(self, PidParams, on_change=self.pid.set_params)
         self.pid.set_params(self.params.config)
-        self.gate = LoopGate()
+        self.gate = LoopGate(self.params.config.loop_max_wait_samples)
         self.applied = {}  # stamp -> the current the supervisor let through (the latest 100)
         self.current_pub = self.create_publisher(Vector3Stamped, C.CURRENT_COMMAND, STREAM_QOS)
-        self.create_subscription(WrenchStamped, C.TORQUE_COMMAND, self.on_setpoint, STREAM_QOS)
-        self.create_subscription(JointState, C.MOTOR_JOINT, self.on_measured, STREAM_QOS)
-        self.create_subscription(Vector3Stamped, C.SAFETY_COMMAND, self.on_applied, STREAM_QOS)
+        # The supervisor's current before the motor's answer: at a wake-up that finds both,
+        # the executor serves them in the order they were made.
+        subscribe(self, Vector3Stamped, C.SAFETY_COMMAND, self.on_applied)
+        subscribe(self, JointState, C.MOTOR_JOINT, self.on_measured)
+        subscribe(self, WrenchStamped, C.TORQUE_COMMAND, self.on_setpoints)
 
-    def on_setpoint(self, msg):
-        self.act(self.gate.setpoint(stamp_ns(msg), msg.wrench.torque.x))
+    def on_setpoints(self, msgs):
+        for m in msgs:
+            self.act(self.gate.setpoint(stamp_ns(m), m.wrench.torque.x))
 
-    def on_measured(self, msg):
-        self.act(self.gate.measurement(stamp_ns(msg), (stamp_ns(msg), msg.effort[0])))
+    def on_measured(self, msgs):
+        for m in msgs:
+            self.act(self.gate.measurement(stamp_ns(m), (stamp_ns(m), m.effort[0])))
 
-    def on_applied(self, msg):
-        self.applied[stamp_ns(msg)] = msg.vector.x
-        if len(self.applied) > 100:  # oldest first: dicts keep the order stamps came in
-            del self.applied[next(iter(self.applied))]
+    def on_applied(self, msgs):
+        for m in msgs:
+            self.applied[stamp_ns(m)] = m.vector.x
+            if len(self.applied) > 100:  # oldest first: dicts keep the order stamps came in
+                del self.applied[next(iter(self.applied))]
 
     def act(self, samples):
         for t, setpoint_nm, answer in samples:
@@ -61,4 +68,4 @@ class PidNode(Node):
 
 
 def main(args=None):
-    spin(PidNode, args)
+    spin(PidNode, args=args)

@@ -159,6 +159,11 @@ class SafetyParams:
         doc='all insole voltages bit-identical this long means a frozen sensor; 0 = off')
     sample_period_s: float = param(0.001, read_only=True, unit='s', low=1e-5, high=0.1,
                                    doc='supervisor period, the sample period')
+    loop_max_wait_samples: int = param(
+        10, unit='samples', low=0, high=1000, read_only=True,
+        doc='live graph only: setpoints that may queue while the supervisor waits for the drive to '
+            'answer its last command; past that it acts on the newest answer (the replay '
+            'never waits: it has no transport)')
 
     def check(self) -> str | None:
         for name in ('torso_range_rad', 'hip_range_rad'):

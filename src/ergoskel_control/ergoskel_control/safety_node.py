@@ -7,7 +7,8 @@
     /safety/estop (std_msgs/Bool, true = stop)  ──> /diagnostics (DiagnosticArray: every trip
     /safety/rearm (std_srvs/Trigger service)          and re-arm, and the state once a second)
 
-Sample k is judged once the drive has answered k-1, as in the replay. A
+Sample k is judged once the drive has answered k-1, as in the replay (or,
+past ``loop_max_wait_samples`` queued samples, on its newest answer). A
 watchdog timer keeps the supervisor stepping when samples stop coming: after
 ``stale_timeout_s`` of silence on the node's clock it trips and publishes the
 ramp to zero, one command per sample period, stamped on from the last sample
@@ -27,7 +28,7 @@ from std_srvs.srv import Trigger
 
 from ergoskel_common import contract as C
 from ergoskel_common.ros_io import STREAM_QOS, cloud_columns, header, joint_values, stamp_ns, \
-    vector
+    subscribe, vector
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import Joiner, LoopGate
@@ -48,26 +49,27 @@ class SafetyNode(Node):
         self.frozen = FrozenRun()
         self.joiner = Joiner(exact=('current', 'voltage', 'forces', 'load', 'cop'),
                              hold=('joints',))
-        self.gate = LoopGate()
+        self.gate = LoopGate(self.params.config.loop_max_wait_samples)
         self.last = None          # (stamp, command, torso, hip, hip rate) of the last sample
         self.last_arrival = None  # node clock at the last sample
         self.published = 0        # stamp of the last command published
         self.reported = 0         # events already on /diagnostics
         self.command_pub = self.create_publisher(Vector3Stamped, C.SAFETY_COMMAND, STREAM_QOS)
         self.diag_pub = self.create_publisher(DiagnosticArray, C.DIAGNOSTICS, COMMAND_QOS)
-        sub = self.create_subscription
-        sub(Vector3Stamped, C.CURRENT_COMMAND,
-            lambda m: self.on_input('current', m, m.vector.x), STREAM_QOS)
-        sub(PointCloud2, C.INSOLE_VOLTAGE, lambda m: self.on_input(
-            'voltage', m, cloud_columns(m, C.VOLTAGE_POINT_FIELDS)[:, 3]), STREAM_QOS)
-        sub(PointCloud2, C.INSOLE_FORCES, lambda m: self.on_input(
-            'forces', m, cloud_columns(m, ('force', 'saturated'))), STREAM_QOS)
-        sub(WrenchStamped, C.INSOLE_LOAD,
-            lambda m: self.on_input('load', m, m.wrench.force.z), STREAM_QOS)
-        sub(PointStamped, C.INSOLE_COP, lambda m: self.on_input('cop', m, m.point.x), STREAM_QOS)
-        sub(JointState, C.JOINT_STATES, self.on_joints, STREAM_QOS)
-        sub(Vector3Stamped, C.MOTOR_ELECTRICAL, self.on_electrical, STREAM_QOS)
-        sub(Bool, C.ESTOP, self.on_estop, COMMAND_QOS)
+        # Served in this order at a wake-up that finds several ready: the e-stop first.
+        subscribe(self, Bool, C.ESTOP, self.on_estop, COMMAND_QOS)
+        subscribe(self, Vector3Stamped, C.MOTOR_ELECTRICAL, self.on_electrical)
+        subscribe(self, Vector3Stamped, C.CURRENT_COMMAND,
+                  lambda ms: self.on_inputs('current', ms, lambda m: m.vector.x))
+        subscribe(self, PointCloud2, C.INSOLE_VOLTAGE, lambda ms: self.on_inputs(
+            'voltage', ms, lambda m: cloud_columns(m, C.VOLTAGE_POINT_FIELDS)[:, 3]))
+        subscribe(self, PointCloud2, C.INSOLE_FORCES, lambda ms: self.on_inputs(
+            'forces', ms, lambda m: cloud_columns(m, ('force', 'saturated'))))
+        subscribe(self, WrenchStamped, C.INSOLE_LOAD,
+                  lambda ms: self.on_inputs('load', ms, lambda m: m.wrench.force.z))
+        subscribe(self, PointStamped, C.INSOLE_COP,
+                  lambda ms: self.on_inputs('cop', ms, lambda m: m.point.x))
+        subscribe(self, JointState, C.JOINT_STATES, self.on_joints)
         self.create_service(Trigger, C.REARM_SERVICE, self.on_rearm)
         p = self.params.config
         self.create_timer(max(p.stale_timeout_s / 2.0, p.sample_period_s), self.watchdog)
@@ -75,39 +77,48 @@ class SafetyNode(Node):
 
     # --- inputs -----------------------------------------------------------------------------
 
-    def on_input(self, key, msg, value):
-        self.judge(self.joiner.add(key, stamp_ns(msg), value))
+    def on_inputs(self, key, msgs, value):
+        self.judge([s for m in msgs for s in self.joiner.add(key, stamp_ns(m), value(m))])
 
-    def on_joints(self, msg):
-        (hip, torso), (hip_rate, _) = joint_values(msg, C.DEVICE_JOINTS)
-        t = stamp_ns(msg)
-        self.judge(self.joiner.add('joints', t, (t, hip, torso, hip_rate)))
+    def on_joints(self, msgs):
+        released = []
+        for m in msgs:
+            (hip, torso), (hip_rate, _) = joint_values(m, C.DEVICE_JOINTS)
+            t = stamp_ns(m)
+            released += self.joiner.add('joints', t, (t, hip, torso, hip_rate))
+        self.judge(released)
 
-    def on_electrical(self, msg):
-        v = msg.vector
-        self.act(self.gate.measurement(stamp_ns(msg), (v.x, v.y, v.z)))
+    def on_electrical(self, msgs):
+        released = []
+        for m in msgs:
+            v = m.vector
+            released += self.gate.measurement(stamp_ns(m), (v.x, v.y, v.z))
+        self.act(released)
 
     def judge(self, samples):
-        for t, s in samples:
-            self.act(self.gate.setpoint(t, s))
+        self.act([r for t, s in samples for r in self.gate.setpoint(t, s)])
 
     # --- the supervisor ---------------------------------------------------------------------
 
-    def act(self, released):
+    def act(self, samples):
+        if not samples:
+            return
         p = self.params.config
-        for t, s, measured in released:
-            joint_t, hip, torso, hip_rate = s['joints']
-            force, saturated = s['forces'][:, 0], s['forces'][:, 1] > 0.5
-            volts = np.asarray(s['voltage'], dtype=float)
-            faults = int(reading_faults(
-                p, voltage_v=volts[None, :], force_n=force[None, :], saturated=saturated[None, :],
-                total_force_n=[s['load']], cop_m=[s['cop']], torso_rad=[torso], hip_rad=[hip],
-                hip_rate_rad_s=[hip_rate], insole_age_s=[0.0],
-                joints_age_s=[(t - joint_t) * 1e-9],
-                frozen=frozen_flags(volts[None, :], p, self.frozen))[0])
+        _, hip, torso, hip_rate = np.array([s['joints'] for _, s, _ in samples]).T
+        forces = np.stack([s['forces'] for _, s, _ in samples])  # (n, 4, [force, saturated])
+        volts = np.stack([s['voltage'] for _, s, _ in samples]).astype(float)
+        faults = reading_faults(
+            p, voltage_v=volts, force_n=forces[..., 0], saturated=forces[..., 1] > 0.5,
+            total_force_n=[s['load'] for _, s, _ in samples],
+            cop_m=[s['cop'] for _, s, _ in samples], torso_rad=torso, hip_rad=hip,
+            hip_rate_rad_s=hip_rate, insole_age_s=np.zeros(len(samples)),
+            joints_age_s=[(t - s['joints'][0]) * 1e-9 for t, s, _ in samples],
+            frozen=frozen_flags(volts, p, self.frozen))
+        self.last_arrival = self.get_clock().now()
+        for (t, s, measured), f in zip(samples, faults.tolist()):
+            _, hip, torso, hip_rate = s['joints']
             self.last = (t, s['current'], torso, hip, hip_rate)
-            self.last_arrival = self.get_clock().now()
-            self.step(t, s['current'], faults, torso, hip, hip_rate,
+            self.step(t, s['current'], f, torso, hip, hip_rate,
                       measured if measured is not None else (0.0, 0.0, 0.0))
 
     def step(self, t, command, faults, torso, hip, hip_rate, measured):
@@ -138,8 +149,8 @@ class SafetyNode(Node):
             self.step(t, command, int(Fault.STALE_INPUT), torso, hip, hip_rate,
                       (self.sup.current_a, 0.0, 0.0))
 
-    def on_estop(self, msg):
-        if msg.data:
+    def on_estop(self, msgs):
+        if any(m.data for m in msgs):
             t = self.last[0] if self.last else 0
             self.sup.estop(t, 'emergency stop on ' + C.ESTOP)
             self.get_logger().error('EMERGENCY STOP: ramping the motor current to zero')
@@ -178,4 +189,4 @@ class SafetyNode(Node):
 
 
 def main(args=None):
-    spin(SafetyNode, args)
+    spin(SafetyNode, args=args)

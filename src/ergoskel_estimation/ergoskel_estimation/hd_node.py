@@ -10,7 +10,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
-from ergoskel_common.ros_io import STREAM_QOS, joint_values, point, stamp_ns
+from ergoskel_common.ros_io import STREAM_QOS, joint_values, point, stamp_ns, subscribe
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import Joiner
@@ -25,19 +25,22 @@ class HdNode(Node):
         self.params = StageParameters(self, HdParams)
         self.joiner = Joiner(exact=('load', 'cop'), hold=('torso',))
         self.hd_pub = self.create_publisher(PointStamped, C.HD, STREAM_QOS)
-        self.create_subscription(WrenchStamped, C.INSOLE_LOAD, self.on_load, STREAM_QOS)
-        self.create_subscription(PointStamped, C.INSOLE_COP, self.on_cop, STREAM_QOS)
-        self.create_subscription(JointState, C.JOINT_STATES, self.on_joints, STREAM_QOS)
+        subscribe(self, WrenchStamped, C.INSOLE_LOAD, self.on_load)
+        subscribe(self, PointStamped, C.INSOLE_COP, self.on_cop)
+        subscribe(self, JointState, C.JOINT_STATES, self.on_joints)
 
-    def on_load(self, msg):
-        self.publish(self.joiner.add('load', stamp_ns(msg), msg.wrench.force.z))
+    def on_load(self, msgs):
+        for m in msgs:
+            self.publish(self.joiner.add('load', stamp_ns(m), m.wrench.force.z))
 
-    def on_cop(self, msg):
-        self.publish(self.joiner.add('cop', stamp_ns(msg), msg.point.x))
+    def on_cop(self, msgs):
+        for m in msgs:
+            self.publish(self.joiner.add('cop', stamp_ns(m), m.point.x))
 
-    def on_joints(self, msg):
-        (_, torso), _ = joint_values(msg, C.DEVICE_JOINTS)
-        self.publish(self.joiner.add('torso', stamp_ns(msg), torso))
+    def on_joints(self, msgs):
+        for m in msgs:
+            (_, torso), _ = joint_values(m, C.DEVICE_JOINTS)
+            self.publish(self.joiner.add('torso', stamp_ns(m), torso))
 
     def publish(self, samples):
         for t, s in samples:
@@ -46,4 +49,4 @@ class HdNode(Node):
 
 
 def main(args=None):
-    spin(HdNode, args)
+    spin(HdNode, args=args)

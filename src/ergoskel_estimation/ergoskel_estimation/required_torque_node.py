@@ -11,7 +11,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
-from ergoskel_common.ros_io import STREAM_QOS, joint_values, stamp_ns, wrench
+from ergoskel_common.ros_io import STREAM_QOS, joint_values, stamp_ns, subscribe, wrench
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import Joiner
@@ -31,19 +31,22 @@ class RequiredTorqueNode(Node):
         self.body_pub, self.spring_pub = pub(C.REQUIRED_TORQUE), pub(C.SPRING_TORQUE)
         self.command_pub, self.bcf_pub = pub(C.TORQUE_COMMAND), pub(C.BCF)
         self.bcf_assisted_pub = pub(C.BCF_ASSISTED)
-        self.create_subscription(PointStamped, C.HD, self.on_hd, STREAM_QOS)
-        self.create_subscription(JointState, C.JOINT_STATES, self.on_joints, STREAM_QOS)
-        self.create_subscription(JointState, C.MOTOR_JOINT, self.on_motor, STREAM_QOS)
+        subscribe(self, PointStamped, C.HD, self.on_hd)
+        subscribe(self, JointState, C.JOINT_STATES, self.on_joints)
+        subscribe(self, JointState, C.MOTOR_JOINT, self.on_motor)
 
-    def on_hd(self, msg):
-        self.compute(self.inputs.add('hd', stamp_ns(msg), msg.point.y))
+    def on_hd(self, msgs):
+        for m in msgs:
+            self.compute(self.inputs.add('hd', stamp_ns(m), m.point.y))
 
-    def on_joints(self, msg):
-        (hip, torso), _ = joint_values(msg, C.DEVICE_JOINTS)
-        self.compute(self.inputs.add('angles', stamp_ns(msg), (hip, torso)))
+    def on_joints(self, msgs):
+        for m in msgs:
+            self.compute(self.inputs.add('angles', stamp_ns(m),
+                                         tuple(joint_values(m, C.DEVICE_JOINTS)[0])))
 
-    def on_motor(self, msg):
-        self.relieve(self.assisted.add('motor', stamp_ns(msg), msg.effort[0]))
+    def on_motor(self, msgs):
+        for m in msgs:
+            self.relieve(self.assisted.add('motor', stamp_ns(m), m.effort[0]))
 
     def compute(self, samples):
         p = self.params.config
@@ -68,4 +71,4 @@ class RequiredTorqueNode(Node):
 
 
 def main(args=None):
-    spin(RequiredTorqueNode, args)
+    spin(RequiredTorqueNode, args=args)

@@ -15,7 +15,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
-from ergoskel_common.ros_io import STREAM_QOS, joint_state, stamp_ns, vector
+from ergoskel_common.ros_io import STREAM_QOS, joint_state, stamp_ns, subscribe, vector
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 
@@ -31,20 +31,21 @@ class MotorNode(Node):
         self.joint_pub = self.create_publisher(JointState, C.MOTOR_JOINT, STREAM_QOS)
         self.electrical_pub = self.create_publisher(Vector3Stamped, C.MOTOR_ELECTRICAL,
                                                     STREAM_QOS)
-        self.create_subscription(Vector3Stamped, C.SAFETY_COMMAND, self.on_command, STREAM_QOS)
+        subscribe(self, Vector3Stamped, C.SAFETY_COMMAND, self.on_commands)
 
     def on_params(self, params):
         self.motor.set_params(params)
 
-    def on_command(self, msg):
-        t = stamp_ns(msg)
-        current_a, hip_rate, hip = msg.vector.x, msg.vector.y, msg.vector.z
-        out = self.motor.step(current_a, hip_rate)
-        self.joint_pub.publish(joint_state(t, C.HIP_FRAME, (C.MOTOR_JOINT_NAME,), [hip],
-                                           [hip_rate], [out.joint_torque_nm]))
-        self.electrical_pub.publish(vector(t, C.HIP_FRAME, x=out.current_a, y=out.voltage_v,
-                                           z=out.motor_speed_rad_s))
+    def on_commands(self, msgs):
+        for m in msgs:
+            t = stamp_ns(m)
+            current_a, hip_rate, hip = m.vector.x, m.vector.y, m.vector.z
+            out = self.motor.step(current_a, hip_rate)
+            self.joint_pub.publish(joint_state(t, C.HIP_FRAME, (C.MOTOR_JOINT_NAME,), [hip],
+                                               [hip_rate], [out.joint_torque_nm]))
+            self.electrical_pub.publish(vector(t, C.HIP_FRAME, x=out.current_a,
+                                               y=out.voltage_v, z=out.motor_speed_rad_s))
 
 
 def main(args=None):
-    spin(MotorNode, args)
+    spin(MotorNode, args=args)

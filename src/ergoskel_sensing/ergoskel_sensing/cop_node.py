@@ -3,12 +3,13 @@
     /insole/right/forces (PointCloud2) -> /insole/right/cop (PointStamped, point.x)
 """
 
+import numpy as np
 from geometry_msgs.msg import PointStamped
 from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
 from ergoskel_common import contract as C
-from ergoskel_common.ros_io import STREAM_QOS, cloud_columns, point, stamp_ns
+from ergoskel_common.ros_io import STREAM_QOS, cloud_columns, point, stamp_ns, subscribe
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 
@@ -21,13 +22,13 @@ class CopNode(Node):
         super().__init__('cop')
         self.params = StageParameters(self, CopParams)
         self.cop_pub = self.create_publisher(PointStamped, C.INSOLE_COP, STREAM_QOS)
-        self.create_subscription(PointCloud2, C.INSOLE_FORCES, self.on_forces, STREAM_QOS)
+        subscribe(self, PointCloud2, C.INSOLE_FORCES, self.on_forces)
 
-    def on_forces(self, msg):
-        force = cloud_columns(msg, ('force',))[:, 0]
-        self.cop_pub.publish(point(stamp_ns(msg), C.INSOLE_FRAME,
-                                   x=cop_x(force, self.params.config)))
+    def on_forces(self, msgs):
+        force = np.stack([cloud_columns(m, ('force',))[:, 0] for m in msgs])  # (n, 4)
+        for m, cop in zip(msgs, cop_x(force, self.params.config)):
+            self.cop_pub.publish(point(stamp_ns(m), C.INSOLE_FRAME, x=cop))
 
 
 def main(args=None):
-    spin(CopNode, args)
+    spin(CopNode, args=args)

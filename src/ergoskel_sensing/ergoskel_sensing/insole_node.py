@@ -10,7 +10,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
 from ergoskel_common import contract as C
-from ergoskel_common.ros_io import STREAM_QOS, cloud, cloud_columns, stamp_ns, wrench
+from ergoskel_common.ros_io import STREAM_QOS, cloud, cloud_columns, stamp_ns, subscribe, wrench
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 
@@ -24,17 +24,18 @@ class InsoleNode(Node):
         self.params = StageParameters(self, InsoleParams)
         self.forces_pub = self.create_publisher(PointCloud2, C.INSOLE_FORCES, STREAM_QOS)
         self.load_pub = self.create_publisher(WrenchStamped, C.INSOLE_LOAD, STREAM_QOS)
-        self.create_subscription(PointCloud2, C.INSOLE_VOLTAGE, self.on_voltage, STREAM_QOS)
+        subscribe(self, PointCloud2, C.INSOLE_VOLTAGE, self.on_voltage)
 
-    def on_voltage(self, msg):
+    def on_voltage(self, msgs):
         p = self.params.config
-        t = stamp_ns(msg)
-        xyzv = cloud_columns(msg, C.VOLTAGE_POINT_FIELDS)
-        force, saturated = sensor_forces(xyzv[:, 3], p)
-        rows = np.column_stack([xyzv[:, :3], force, saturated])
-        self.forces_pub.publish(cloud(t, C.INSOLE_FRAME, C.FORCE_POINT_FIELDS, rows))
-        self.load_pub.publish(wrench(t, C.INSOLE_FRAME, force_z=total_force(force, p)))
+        xyzv = np.stack([cloud_columns(m, C.VOLTAGE_POINT_FIELDS) for m in msgs])  # (n, 4, 4)
+        force, saturated = sensor_forces(xyzv[..., 3], p)
+        rows = np.concatenate([xyzv[..., :3], force[..., None], saturated[..., None]], axis=-1)
+        for m, r, load in zip(msgs, rows, total_force(force, p)):
+            t = stamp_ns(m)
+            self.forces_pub.publish(cloud(t, C.INSOLE_FRAME, C.FORCE_POINT_FIELDS, r))
+            self.load_pub.publish(wrench(t, C.INSOLE_FRAME, force_z=load))
 
 
 def main(args=None):
-    spin(InsoleNode, args)
+    spin(InsoleNode, args=args)

@@ -3,7 +3,7 @@
 <package format="3">
   <name>ergoskel_bringup</name>
   <version>0.1.0</version>
-  <description>Parameter files (and, with the node graph, launch files) of the ergoskel stack.</description>
+  <description>Parameter and launch files of the ergoskel stack, and its graph in one process.</description>
   <maintainer email="dev@ergoskel.org">ergoskel developers</maintainer>
   <license>Apache-2.0</license>
 
@@ -11,6 +11,8 @@
   <exec_depend>ergoskel_estimation</exec_depend>
   <exec_depend>ergoskel_control</exec_depend>
   <exec_depend>ergoskel_motor_sim</exec_depend>
+  <exec_depend>ergoskel_common</exec_depend>
+  <exec_depend>rclpy</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>ros2bag</exec_depend>

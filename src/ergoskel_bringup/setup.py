@@ -19,6 +19,7 @@ setup(
     zip_safe=True,
     maintainer='ergoskel developers',
     maintainer_email='dev@ergoskel.org',
-    description='Parameter and launch files of the ergoskel stack.',
+    description='Parameter and launch files of the ergoskel stack, and its graph in one process.',
     license='Apache-2.0',
+    entry_points={'console_scripts': ['graph = ergoskel_bringup.graph:main']},
 )

@@ -2,7 +2,10 @@
 
     ros2 launch ergoskel_bringup ergoskel.launch.py
     ros2 launch ergoskel_bringup ergoskel.launch.py bag:=bags/stoop_10kg record:=out/live
-    ros2 launch ergoskel_bringup ergoskel.launch.py params_file:=my.yaml
+    ros2 launch ergoskel_bringup ergoskel.launch.py params_file:=my.yaml composed:=true
+
+With ``composed:=true`` the same seven nodes share one process
+(``ergoskel_bringup graph``), which carries more samples a second.
 
 With ``bag:=``, the nodes run on the bag's clock (``use_sim_time``) and the
 bag is played with ``--clock`` after ``play_delay`` seconds, so every node
@@ -14,7 +17,7 @@ recorded to that folder (MCAP).
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess,
                             RegisterEventHandler, TimerAction)
-from launch.conditions import IfCondition
+from launch.conditions import IfCondition, UnlessCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
@@ -51,14 +54,21 @@ def generate_launch_description():
                               description='seconds between start and the first played sample'),
         DeclareLaunchArgument('drain_s', default_value='3.0',
                               description='seconds to keep running after the bag has played'),
+        DeclareLaunchArgument('composed', default_value='false',
+                              description='run the seven nodes in one process'),
         DeclareLaunchArgument(
             'use_sim_time', description='run on the bag clock (default: when a bag is played)',
             default_value=PythonExpression(["'true' if '", LaunchConfiguration('bag'),
                                             "' else 'false'"])),
     ]
-    nodes = [Node(package=pkg, executable=exe, name=exe, output='screen',
-                  parameters=[params_file, {'use_sim_time': use_sim_time}])
+    parameters = [params_file, {'use_sim_time': use_sim_time}]
+    composed = LaunchConfiguration('composed')
+    nodes = [Node(package=pkg, executable=exe, name=exe, output='screen', parameters=parameters,
+                  condition=UnlessCondition(composed))
              for pkg, exe in NODES]
+    # No name: it would rename all seven nodes; each finds its block in the file by its own.
+    nodes.append(Node(package='ergoskel_bringup', executable='graph', output='screen',
+                      parameters=parameters, condition=IfCondition(composed)))
     record = ExecuteProcess(
         cmd=['ros2', 'bag', 'record', '-s', 'mcap', '-o', LaunchConfiguration('record'),
              '--qos-profile-overrides-path', PathJoinSubstitution([config, 'record_qos.yaml']),

@@ -41,27 +41,34 @@ def bag_path() -> Path:
 
 
 def params_file_for_tests() -> str:
-    """The shipped parameter file, with a watchdog timeout that outlasts a test machine's pauses.
+    """The shipped parameter file, with a watchdog timeout and a loop wait that outlast a test
+    machine's pauses.
 
     At a play rate of 0.25 the default 20 ms of bag time are 80 ms of wall time, which
-    a loaded machine can stall for; a trip would then (rightly) change the command.
+    a loaded machine can stall for; a trip would then (rightly) change the command. So
+    would a loop that stopped waiting for the drive (10 samples are 100 ms at 0.1x, and
+    the first samples after start-up can take that long): the tests check the order.
     """
     share = get_package_share_directory('ergoskel_bringup')
     doc = yaml.safe_load(Path(share, 'config', 'ergoskel.yaml').read_text())
     doc['safety']['ros__parameters']['stale_timeout_s'] = 0.1
+    for node in ('pid', 'safety'):
+        doc[node]['ros__parameters']['loop_max_wait_samples'] = 1000
     out = Path(tempfile.mkdtemp(prefix='ergoskel_test_')) / 'params.yaml'
     out.write_text(yaml.safe_dump(doc))
     return str(out)
 
 
-def launch_graph(bag: Path) -> LaunchDescription:
-    """The shipped launch file with a bag to play, and ReadyToTest."""
+def launch_graph(bag: Path, composed: str = 'false') -> LaunchDescription:
+    """The shipped launch file with a bag to play (``composed``: 'true' for one process),
+    and ReadyToTest."""
     launch_file = os.path.join(get_package_share_directory('ergoskel_bringup'), 'launch',
                                'ergoskel.launch.py')
     return LaunchDescription([
         IncludeLaunchDescription(PythonLaunchDescriptionSource(launch_file), launch_arguments={
             'bag': str(bag), 'rate': str(RATE), 'play_delay': str(PLAY_DELAY_S),
-            'drain_s': '600', 'params_file': params_file_for_tests()}.items()),
+            'drain_s': '600', 'params_file': params_file_for_tests(),
+            'composed': composed}.items()),
         ReadyToTest(),
     ])
 

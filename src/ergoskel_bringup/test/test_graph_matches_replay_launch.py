@@ -1,4 +1,5 @@
-"""The launched graph, fed by `ros2 bag play`, commands what `ergoskel replay` commands.
+"""The launched graph, fed by `ros2 bag play`, commands what `ergoskel replay` commands:
+one process per node, and the same nodes composed in one process.
 
 Every node computes in float64 from the same float64 inputs as the replay, in
 the same sample order (the stamp gates of ergoskel_common.sync), so the
@@ -27,8 +28,9 @@ SAMPLES = 7800
 
 
 @pytest.mark.launch_test
-def generate_test_description():
-    return launch_graph(bag_path())
+@launch_testing.parametrize('composed', ['false', 'true'])
+def generate_test_description(composed):
+    return launch_graph(bag_path(), composed=composed)
 
 
 class TestGraphMatchesReplay(unittest.TestCase):

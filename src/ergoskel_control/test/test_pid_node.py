@@ -1,5 +1,7 @@
 """The PID node under real rclpy: the closed-loop order, live gains, refused gains."""
 
+import time
+
 import pytest
 
 rclpy = pytest.importorskip(
@@ -60,5 +62,25 @@ def test_pid_node_waits_for_the_answer_to_its_last_command(ros):
         answer(11, 18.0, 0.0)                              # the supervisor held it at 0 A
         out = probe.wait_for(C.CURRENT_COMMAND, 3)
         assert stamp_ns(out[2]) == 12 and out[2].vector.x == twin.step(20.0, 18.0, 0.0)
+    finally:
+        probe.close()
+
+
+def test_pid_node_waits_no_longer_than_loop_max_wait_samples(ros):
+    node = PidNode()
+    probe = Probe(node, {C.CURRENT_COMMAND: Vector3Stamped},
+                  {C.TORQUE_COMMAND: WrenchStamped, C.MOTOR_JOINT: JointState,
+                   C.SAFETY_COMMAND: Vector3Stamped})
+    try:
+        wait = node.params.config.loop_max_wait_samples
+        assert wait == 10
+        for t in range(wait + 3):  # the motor never answers
+            probe.publish(C.TORQUE_COMMAND, wrench(t, C.HIP_FRAME, torque_x=20.0))
+        probe.wait_for(C.CURRENT_COMMAND, 3)
+        end = time.monotonic() + 0.3
+        probe.spin_until(lambda: time.monotonic() > end)  # and nothing more comes
+        # The first, then one for each setpoint past the bound, each on the newest answer.
+        assert [stamp_ns(m) for m in probe.got[C.CURRENT_COMMAND]] == [0, 1, 2]
+        assert node.gate.late == 2
     finally:
         probe.close()

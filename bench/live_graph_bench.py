@@ -8,16 +8,23 @@ Measures, side by side in this one run:
 
 * ``chain, processes``: a source, five relays and a sink, one process each (the baseline);
 * ``chain, one process``: the same seven nodes on one SingleThreadedExecutor;
-* ``graph, processes``: the ergoskel graph as users launch it, one process per node;
-* ``graph, one process``: the same node classes on one SingleThreadedExecutor.
+* ``graph, processes``: the ergoskel graph as users launch it, one process per node
+  (``ros2 run``, so each on ergoskel_common's StreamExecutor);
+* ``graph, one process``: the same nodes in one process (``ros2 run ergoskel_bringup graph``,
+  what ``composed:=true`` launches).
 
-A source node offers samples at 1 kHz from a 1 ms timer (catching up on late ticks, so
-the offered rate holds; ``on time`` is the share of samples sent within a period of when
-they were due), each stamped with the wall clock; for the graph the samples are the bag's insole and joint-state messages, and
-the sink listens to ``/safety/motor_command``, the graph's last word. Latency is sink
-arrival minus the stamp the command carries from its sample; ``lag growth`` is the median
-latency of the last tenth of the run minus that of the first (a graph that cannot keep up
-grows it without bound). CPU is each process's user+system time over the run.
+A source offers samples at 1 kHz (catching up on late ones, so the offered rate holds;
+``on time`` is the share of samples sent within a period of when they were due), each
+stamped with the wall clock: alone in its process it paces itself with sleeps, as a
+driver would; in the one-process chain it is a 1 ms timer. For the graph the samples are
+the bag's insole and joint-state messages, and the sink listens to
+``/safety/motor_command``, the graph's last word. ``out`` counts the samples that got a
+command within a second of the last one sent (the supervisor's watchdog ticks, half a
+period off the sample grid, are not samples: ``wd`` counts them, each one a moment the
+supervisor found its inputs stale). Latency is sink arrival minus the stamp
+the command carries from its sample; ``lag growth`` is the median latency of the last
+tenth of the run minus that of the first (a graph that cannot keep up grows it without
+bound). CPU is each process's user+system time over the run, its DDS threads included.
 """
 
 from __future__ import annotations
@@ -53,17 +60,25 @@ def _now_ns(node) -> int:
 
 
 class Source:
-    """Publishes sample k when the wall clock says so; counts timer ticks.
+    """Publishes sample k when the wall clock says so.
 
     Starts once ``matched()`` (every subscriber discovered), so no sample is sent to nobody.
+    Driven by :meth:`pace` when alone in its process, else by a 1 ms timer.
     """
 
-    def __init__(self, node, publish, count: int, matched):
+    def __init__(self, node, publish, count: int, matched, timer: bool):
         self.node, self.publish, self.count, self.matched = node, publish, count, matched
         self.sent = 0
         self.late = 0  # samples sent more than one period after they were due
         self.t0 = None
-        node.create_timer(PERIOD_NS * 1e-9, self.tick)
+        if timer:
+            node.create_timer(PERIOD_NS * 1e-9, self.tick)
+
+    def pace(self):
+        while not self.done:
+            self.tick()
+            due = None if self.t0 is None else self.t0 + self.sent * PERIOD_NS
+            time.sleep(0.01 if due is None else max(due - _now_ns(self.node), 0) * 1e-9)
 
     def tick(self):
         now = _now_ns(self.node)
@@ -84,11 +99,18 @@ class Source:
 
 
 class Sink:
-    def __init__(self, node, msg_type, topic):
-        from ergoskel_common.ros_io import STREAM_QOS, stamp_ns
-        self.node, self.lat_ns = node, []
-        node.create_subscription(msg_type, topic, lambda m: self.lat_ns.append(
-            _now_ns(node) - stamp_ns(m)), STREAM_QOS)
+    """(stamp, arrival) of every message on ``topic``; ``stream``: taken as the graph's nodes
+    take them."""
+
+    def __init__(self, node, msg_type, topic, stream: bool):
+        from ergoskel_common.ros_io import STREAM_QOS, stamp_ns, subscribe
+        self.node, self.got = node, []
+        if stream:
+            subscribe(node, msg_type, topic, lambda ms: self.got.extend(
+                (stamp_ns(m), _now_ns(node)) for m in ms))
+        else:
+            node.create_subscription(msg_type, topic, lambda m: self.got.append(
+                (stamp_ns(m), _now_ns(node))), STREAM_QOS)
 
 
 def chain_nodes(seconds: float, roles: list[str]):
@@ -103,14 +125,14 @@ def chain_nodes(seconds: float, roles: list[str]):
             pub = node.create_publisher(Vector3Stamped, '/bench/c0', STREAM_QOS)
             made[role] = (node, Source(node, lambda k, t, pub=pub: pub.publish(
                 vector(t, 'bench', x=float(k))), int(seconds * 1000),
-                lambda pub=pub: pub.get_subscription_count() >= 1))
+                lambda pub=pub: pub.get_subscription_count() >= 1, timer=len(roles) > 1))
         elif role.startswith('relay'):
             i = int(role[5:])
             pub = node.create_publisher(Vector3Stamped, f'/bench/c{i + 1}', STREAM_QOS)
             node.create_subscription(Vector3Stamped, f'/bench/c{i}', pub.publish, STREAM_QOS)
             made[role] = (node, None)
         else:
-            made[role] = (node, Sink(node, Vector3Stamped, f'/bench/c{CHAIN}'))
+            made[role] = (node, Sink(node, Vector3Stamped, f'/bench/c{CHAIN}', stream=False))
     return made
 
 
@@ -143,31 +165,20 @@ def graph_source(seconds: float, bag: Path):
     # The insole voltages go to the insole and safety nodes, the angles to hd,
     # required_torque and safety.
     return node, Source(node, publish, int(seconds * 1000), lambda: (
-        pv.get_subscription_count() >= 2 and pj.get_subscription_count() >= 3))
-
-
-def graph_nodes():
-    """Every node class of the graph, made in this process."""
-    from ergoskel_control.pid_node import PidNode
-    from ergoskel_control.safety_node import SafetyNode
-    from ergoskel_estimation.hd_node import HdNode
-    from ergoskel_estimation.required_torque_node import RequiredTorqueNode
-    from ergoskel_motor_sim.motor_node import MotorNode
-    from ergoskel_sensing.cop_node import CopNode
-    from ergoskel_sensing.insole_node import InsoleNode
-    return [k() for k in (InsoleNode, CopNode, HdNode, RequiredTorqueNode, PidNode, SafetyNode,
-                          MotorNode)]
+        pv.get_subscription_count() >= 2 and pj.get_subscription_count() >= 3), timer=False)
 
 
 def run_role(args) -> None:
     """One process of a configuration; writes what it measured to ``args.result``."""
-    from rclpy.executors import SingleThreadedExecutor
     from geometry_msgs.msg import Vector3Stamped
+    from rclpy.executors import SingleThreadedExecutor
 
     from ergoskel_common import contract as C
+    from ergoskel_common.ros_executor import StreamExecutor
 
     rclpy.init(args=['--ros-args', '--params-file', args.params] if args.params else None)
-    ex = SingleThreadedExecutor()
+    # The baseline chain on rclpy's stock executor; ergoskel's side on the one its nodes use.
+    ex = SingleThreadedExecutor() if args.role.startswith('chain') else StreamExecutor()
     nodes, source, sink = [], None, None
     if args.role.startswith('chain'):
         roles = (['source'] + [f'relay{i}' for i in range(CHAIN)] + ['sink']
@@ -181,13 +192,13 @@ def run_role(args) -> None:
         nodes.append(node)
     elif args.role == 'graph-sink':
         node = rclpy.create_node('bench_sink')
-        sink = Sink(node, Vector3Stamped, C.SAFETY_COMMAND)
+        sink = Sink(node, Vector3Stamped, C.SAFETY_COMMAND, stream=True)
         nodes.append(node)
-    elif args.role == 'graph-all':
-        nodes = graph_nodes()
     for node in nodes:
         ex.add_node(node)
     Path(args.ready).touch()
+    if args.role in ('graph-source', 'chain-source'):
+        source.pace()
     end = None
     while rclpy.ok():
         if source is None and Path(args.stop).exists():
@@ -201,9 +212,9 @@ def run_role(args) -> None:
             break
     out = {'cpu_s': sum(os.times()[:2])}
     if source is not None:
-        out.update(sent=source.sent, late=source.late)
+        out.update(sent=source.sent, late=source.late, t0=source.t0)
     if sink is not None:
-        out['lat_ns'] = sink.lat_ns
+        out['got'] = sink.got
     Path(args.result).write_text(json.dumps(out))
     ex.shutdown()
     rclpy.try_shutdown()
@@ -269,7 +280,7 @@ def run_config(label: str, args) -> dict:
             procs.append((*_spawn('graph-sink', work, args), 'sink'))
             source_role = 'graph-source'
         else:
-            procs.append((*_spawn('graph-all', work, args), 'graph'))
+            procs.append((_ros2_run('ergoskel_bringup', 'graph', args), None, 'graph'))
             procs.append((*_spawn('graph-sink', work, args), 'sink'))
             source_role = 'graph-source'
         for _, files, _ in procs:
@@ -298,19 +309,26 @@ def run_config(label: str, args) -> dict:
     sink = results.get('sink') or results.get('chain-sink') or results.get('chain-all')
     if source:
         cpu['source'] = src['cpu_s']
-    return {'label': label, 'sent': src['sent'], 'late': src['late'],
-            'lat_ns': sink['lat_ns'], 'cpu_s': cpu}
+    return {'label': label, 'sent': src['sent'], 'late': src['late'], 't0': src['t0'],
+            'got': sink['got'], 'cpu_s': cpu}
 
 
 def report(rows, seconds):
     import numpy as np
 
     print(f'{"configuration":<20} {"offered":>8} {"on time":>7} {"in":>6} {"out":>6} '
-          f'{"dropped":>7} {"p50 ms":>7} {"p99 ms":>7} {"max ms":>7} {"lag+ ms":>8}  '
-          f'CPU % per process')
+          f'{"dropped":>7} {"p50 ms":>7} {"p99 ms":>7} {"max ms":>7} {"lag+ ms":>8} '
+          f'{"wd":>5}  CPU % per process')
     base = None
     for r in rows:
-        lat = np.asarray(r['lat_ns'], dtype=float) * 1e-6
+        # Commands of the samples sent, once each; the supervisor's watchdog ticks (half a
+        # period off the grid) are not samples.
+        got = np.asarray(r['got'], dtype=np.int64).reshape(-1, 2)
+        idx, off = np.divmod(got[:, 0] - r['t0'], PERIOD_NS)
+        ticks = int(np.count_nonzero(off != 0))
+        got = got[(off == 0) & (idx >= 0) & (idx < r['sent'])]
+        _, first = np.unique(got[:, 0], return_index=True)
+        lat = (got[np.sort(first), 1] - got[np.sort(first), 0]) * 1e-6
         n = lat.size
         p50, p99, mx = (np.percentile(lat, q) if n else float('nan') for q in (50, 99, 100))
         tenth = max(n // 10, 1)
@@ -318,7 +336,7 @@ def report(rows, seconds):
         cpu = ', '.join(f'{k} {100 * v / seconds:.0f}' for k, v in r['cpu_s'].items())
         print(f'{r["label"]:<20} {r["sent"] / seconds:7.0f}Hz '
               f'{100 * (1 - r["late"] / max(r["sent"], 1)):6.0f}% {r["sent"]:6d} {n:6d} '
-              f'{r["sent"] - n:7d} {p50:7.2f} {p99:7.2f} {mx:7.1f} {growth:8.2f}  {cpu}')
+              f'{r["sent"] - n:7d} {p50:7.2f} {p99:7.2f} {mx:7.1f} {growth:8.2f} {ticks:5d}  {cpu}')
         if r['label'] == 'chain, processes':
             base = (p99, r['sent'] - n)
         elif base and r['label'].startswith('graph'):

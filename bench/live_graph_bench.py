@@ -20,8 +20,9 @@ driver would; in the one-process chain it is a 1 ms timer. For the graph the sam
 the bag's insole and joint-state messages, and the sink listens to
 ``/safety/motor_command``, the graph's last word. ``out`` counts the samples that got a
 command within a second of the last one sent (the supervisor's watchdog ticks, half a
-period off the sample grid, are not samples: ``wd`` counts them, each one a moment the
-supervisor found its inputs stale). Latency is sink arrival minus the stamp
+period off the sample grid, are not samples: ``wd`` counts those before the last sample,
+each one a moment the supervisor found its inputs stale; after it, the supervisor rightly
+ramps the motor down, the source having stopped). Latency is sink arrival minus the stamp
 the command carries from its sample; ``lag growth`` is the median latency of the last
 tenth of the run minus that of the first (a graph that cannot keep up grows it without
 bound). CPU is each process's user+system time over the run, its DDS threads included.
@@ -142,25 +143,30 @@ def graph_source(seconds: float, bag: Path):
     from sensor_msgs.msg import JointState, PointCloud2
 
     from ergoskel_common import contract as C
-    from ergoskel_common.ros_io import STREAM_QOS, cloud, joint_state
+    from ergoskel_common.ros_io import STREAM_QOS, cloud, header, joint_state
     from ergoskel_replay import topics as T
     from ergoskel_replay.bagio import read_topics
 
     cols = read_topics(bag, T.REQUIRED_INPUTS)
     v, j = cols[T.INSOLE_VOLTAGE.name], cols[T.JOINT_STATES.name]
     n = v['stamp_ns'].size
-    rows = [np.column_stack([[v[f'x{i}'][k] for i in range(4)], np.zeros(4), np.zeros(4),
-                             [v[f'voltage{i}'][k] for i in range(4)]]) for k in range(n)]
+    # Made before the run: each sample then costs the source a new stamp and two publishes.
+    clouds = [cloud(0, C.INSOLE_FRAME, C.VOLTAGE_POINT_FIELDS, np.column_stack(
+        [[v[f'x{i}'][k] for i in range(4)], np.zeros(4), np.zeros(4),
+         [v[f'voltage{i}'][k] for i in range(4)]])) for k in range(n)]
+    joints = [joint_state(0, C.HIP_FRAME, C.DEVICE_JOINTS,
+                          [j['hip_flexion_rad'][k], j['torso_flexion_rad'][k]],
+                          [j['hip_velocity_rad_s'][k], j['torso_velocity_rad_s'][k]])
+              for k in range(n)]
     node = rclpy.create_node('bench_source')
     pv = node.create_publisher(PointCloud2, C.INSOLE_VOLTAGE, STREAM_QOS)
     pj = node.create_publisher(JointState, C.JOINT_STATES, STREAM_QOS)
 
     def publish(k, t):
-        i = k % n
-        pj.publish(joint_state(t, C.HIP_FRAME, C.DEVICE_JOINTS,
-                               [j['hip_flexion_rad'][i], j['torso_flexion_rad'][i]],
-                               [j['hip_velocity_rad_s'][i], j['torso_velocity_rad_s'][i]]))
-        pv.publish(cloud(t, C.INSOLE_FRAME, C.VOLTAGE_POINT_FIELDS, rows[i]))
+        stamp = header(t, '').stamp
+        for pub, msg in ((pj, joints[k % n]), (pv, clouds[k % n])):
+            msg.header.stamp = stamp
+            pub.publish(msg)
 
     # The insole voltages go to the insole and safety nodes, the angles to hd,
     # required_torque and safety.
@@ -325,7 +331,7 @@ def report(rows, seconds):
         # period off the grid) are not samples.
         got = np.asarray(r['got'], dtype=np.int64).reshape(-1, 2)
         idx, off = np.divmod(got[:, 0] - r['t0'], PERIOD_NS)
-        ticks = int(np.count_nonzero(off != 0))
+        ticks = int(np.count_nonzero((off != 0) & (idx < r['sent'] - 1)))  # not the final ramp
         got = got[(off == 0) & (idx >= 0) & (idx < r['sent'])]
         _, first = np.unique(got[:, 0], return_index=True)
         lat = (got[np.sort(first), 1] - got[np.sort(first), 0]) * 1e-6
@@ -336,7 +342,8 @@ def report(rows, seconds):
         cpu = ', '.join(f'{k} {100 * v / seconds:.0f}' for k, v in r['cpu_s'].items())
         print(f'{r["label"]:<20} {r["sent"] / seconds:7.0f}Hz '
               f'{100 * (1 - r["late"] / max(r["sent"], 1)):6.0f}% {r["sent"]:6d} {n:6d} '
-              f'{r["sent"] - n:7d} {p50:7.2f} {p99:7.2f} {mx:7.1f} {growth:8.2f} {ticks:5d}  {cpu}')
+              f'{r["sent"] - n:7d} {p50:7.2f} {p99:7.2f} {mx:7.1f} {growth:8.2f} {ticks:5d}  '
+              f'{cpu}')
         if r['label'] == 'chain, processes':
             base = (p99, r['sent'] - n)
         elif base and r['label'].startswith('graph'):

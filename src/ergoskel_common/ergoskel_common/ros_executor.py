@@ -1,4 +1,4 @@
-"""An rclpy executor whose stream subscriptions cost one wait, not one wait-set rebuild (rclpy glue).
+"""An rclpy executor whose stream subscriptions cost a wait, not a wait-set rebuild (rclpy glue).
 
 The stock ``SingleThreadedExecutor`` of Jazzy rebuilds its wait set in Python
 before every callback: every subscription, timer, service, guard condition

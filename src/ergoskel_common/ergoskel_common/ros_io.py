@@ -35,7 +35,7 @@ BATCH_MAX = 200  # messages taken per wake-up at most, so timers and services st
 
 
 def subscribe(node, msg_type, topic: str, on_messages, qos: QoSProfile = STREAM_QOS):
-    """Subscribe ``on_messages(list_of_messages)``: every message queued when it runs, oldest first.
+    """Subscribe ``on_messages(messages)``: every message queued when it runs, oldest first.
 
     The take is the one rclpy's executor and ``wait_for_message`` make.
     """
@@ -52,6 +52,26 @@ def subscribe(node, msg_type, topic: str, on_messages, qos: QoSProfile = STREAM_
     sub = node.create_subscription(msg_type, topic, take_queued, qos)
     setattr(sub, STREAM_MARK, True)  # StreamExecutor may call it directly
     return sub
+
+
+class StampedPublisher:
+    """A publisher of one stamped message type that refills one message object per sample.
+
+    Building a message costs more than publishing it (rosidl's constructors: a
+    WrenchStamped built and published takes 30 us, refilled 11 us, and a sample
+    makes 13), and ``publish`` has serialised the message when it returns, so one
+    object serves every sample. Fill ``msg``, then :meth:`publish` it with its stamp.
+    """
+
+    def __init__(self, node, msg_type, topic: str, frame: str, qos: QoSProfile = STREAM_QOS):
+        self._pub = node.create_publisher(msg_type, topic, qos)
+        self.msg = msg_type()
+        self.msg.header.frame_id = frame
+        self._stamp = self.msg.header.stamp
+
+    def publish(self, t_ns: int) -> None:
+        self._stamp.sec, self._stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        self._pub.publish(self.msg)
 
 
 def stamp_ns(msg) -> int:
@@ -113,16 +133,21 @@ def _packed_float64(msg: PointCloud2) -> bool:
                     for k, f in enumerate(msg.fields)))
 
 
-def cloud(t_ns: int, frame: str, field_names, rows: np.ndarray) -> PointCloud2:
-    """A PointCloud2 of FLOAT64 fields, one point per row: ``create_cloud``'s message, with
-    the field layout made once (this runs once a sample on the 1 kHz path)."""
+def fill_cloud(msg: PointCloud2, field_names, rows: np.ndarray) -> PointCloud2:
+    """Make ``msg`` a PointCloud2 of FLOAT64 fields, one point per row: ``create_cloud``'s
+    message, with the field layout made once (this runs once a sample on the 1 kHz path)."""
     fields, dtype = _layout(tuple(field_names))
     data = np.ascontiguousarray(rows, dtype='<f8')
     n = data.shape[0]
-    return PointCloud2(header=header(t_ns, frame), height=1, width=n, fields=fields,
-                       is_bigendian=False, point_step=dtype.itemsize,
-                       row_step=dtype.itemsize * n, data=array.array('B', data.tobytes()),
-                       is_dense=False)
+    msg.height, msg.width, msg.fields, msg.is_bigendian = 1, n, fields, False
+    msg.point_step, msg.row_step = dtype.itemsize, dtype.itemsize * n
+    msg.data, msg.is_dense = array.array('B', data.tobytes()), False
+    return msg
+
+
+def cloud(t_ns: int, frame: str, field_names, rows: np.ndarray) -> PointCloud2:
+    """A new PointCloud2 of FLOAT64 fields, one point per row (:func:`fill_cloud`)."""
+    return fill_cloud(PointCloud2(header=header(t_ns, frame)), field_names, rows)
 
 
 def cloud_columns(msg: PointCloud2, field_names) -> np.ndarray:

@@ -2,7 +2,8 @@
 
 Each field of the stage's config class becomes a parameter with a
 ``ParameterDescriptor``: the description carries the unit, floats get a
-``floating_point_range`` and integers an ``integer_range``, and read-only fields are read-only. A change
+``floating_point_range`` and integers an ``integer_range``, and read-only
+fields are read-only. A change
 (``ros2 param set``) is validated whole by the same :func:`build` the replay
 uses; a refused value returns its reason to the caller and changes nothing,
 an accepted one takes effect on the next sample.

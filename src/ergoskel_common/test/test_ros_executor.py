@@ -1,11 +1,11 @@
-"""StreamExecutor under real rclpy: streams taken in order and whole, timers and services served."""
+"""StreamExecutor under real rclpy: streams taken whole, in order; timers, services served."""
 
 import time
 
 import pytest
 
 rclpy = pytest.importorskip(
-    'rclpy', reason='rclpy (ROS 2 Jazzy) is not installed here: executor tests need the real rclpy')
+    'rclpy', reason='rclpy (ROS 2 Jazzy) is not installed here: these tests need the real rclpy')
 
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402

@@ -51,8 +51,8 @@ class PidParams:
                                    doc='controller period; the seed sampled at 1 kHz')
     loop_max_wait_samples: int = param(
         10, unit='samples', low=0, high=1000, read_only=True,
-        doc='live graph only: setpoints that may queue while the PID waits for the drive to '
-            'answer its last command; past that it acts on the newest answer (the replay '
+        doc='live graph only: setpoints that may queue while the PID waits for the drive '
+            'to answer its last command; past that it acts on the newest answer (the replay '
             'never waits: it has no transport)')
 
     def check(self) -> str | None:

@@ -17,7 +17,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
-from ergoskel_common.ros_io import STREAM_QOS, stamp_ns, subscribe, vector
+from ergoskel_common.ros_io import StampedPublisher, stamp_ns, subscribe
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import LoopGate
@@ -34,7 +34,7 @@ class PidNode(Node):
         self.pid.set_params(self.params.config)
         self.gate = LoopGate(self.params.config.loop_max_wait_samples)
         self.applied = {}  # stamp -> the current the supervisor let through (the latest 100)
-        self.current_pub = self.create_publisher(Vector3Stamped, C.CURRENT_COMMAND, STREAM_QOS)
+        self.current_out = StampedPublisher(self, Vector3Stamped, C.CURRENT_COMMAND, C.HIP_FRAME)
         # The supervisor's current before the motor's answer: at a wake-up that finds both,
         # the executor serves them in the order they were made.
         subscribe(self, Vector3Stamped, C.SAFETY_COMMAND, self.on_applied)
@@ -63,8 +63,9 @@ class PidNode(Node):
             # so the order these arrive in never changes a normal run.
             answered_t, measured_nm = (None, 0.0) if answer is None else answer
             current_a = self.pid.step(setpoint_nm, measured_nm, self.applied.get(answered_t))
-            self.current_pub.publish(vector(t, C.HIP_FRAME, x=current_a,
-                                            y=setpoint_nm - measured_nm))
+            v = self.current_out.msg.vector
+            v.x, v.y = float(current_a), float(setpoint_nm - measured_nm)
+            self.current_out.publish(t)
 
 
 def main(args=None):

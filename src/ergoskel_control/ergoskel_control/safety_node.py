@@ -27,8 +27,8 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
 from ergoskel_common import contract as C
-from ergoskel_common.ros_io import STREAM_QOS, cloud_columns, header, joint_values, stamp_ns, \
-    subscribe, vector
+from ergoskel_common.ros_io import StampedPublisher, cloud_columns, header, joint_values, \
+    stamp_ns, subscribe
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import Joiner, LoopGate
@@ -54,7 +54,7 @@ class SafetyNode(Node):
         self.last_arrival = None  # node clock at the last sample
         self.published = 0        # stamp of the last command published
         self.reported = 0         # events already on /diagnostics
-        self.command_pub = self.create_publisher(Vector3Stamped, C.SAFETY_COMMAND, STREAM_QOS)
+        self.command_out = StampedPublisher(self, Vector3Stamped, C.SAFETY_COMMAND, C.HIP_FRAME)
         self.diag_pub = self.create_publisher(DiagnosticArray, C.DIAGNOSTICS, COMMAND_QOS)
         # Served in this order at a wake-up that finds several ready: the e-stop first.
         subscribe(self, Bool, C.ESTOP, self.on_estop, COMMAND_QOS)
@@ -123,7 +123,9 @@ class SafetyNode(Node):
 
     def step(self, t, command, faults, torso, hip, hip_rate, measured):
         current = self.sup.step(t, command, faults, torso, *measured)
-        self.command_pub.publish(vector(t, C.HIP_FRAME, x=current, y=hip_rate, z=hip))
+        v = self.command_out.msg.vector
+        v.x, v.y, v.z = float(current), float(hip_rate), float(hip)
+        self.command_out.publish(t)
         self.published = t
         self.report(t)
 

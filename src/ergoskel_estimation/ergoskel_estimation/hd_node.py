@@ -10,7 +10,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
-from ergoskel_common.ros_io import STREAM_QOS, joint_values, point, stamp_ns, subscribe
+from ergoskel_common.ros_io import StampedPublisher, joint_values, stamp_ns, subscribe
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import Joiner
@@ -24,7 +24,7 @@ class HdNode(Node):
         super().__init__('hd')
         self.params = StageParameters(self, HdParams)
         self.joiner = Joiner(exact=('load', 'cop'), hold=('torso',))
-        self.hd_pub = self.create_publisher(PointStamped, C.HD, STREAM_QOS)
+        self.hd_out = StampedPublisher(self, PointStamped, C.HD, C.L5S1_FRAME)
         subscribe(self, WrenchStamped, C.INSOLE_LOAD, self.on_load)
         subscribe(self, PointStamped, C.INSOLE_COP, self.on_cop)
         subscribe(self, JointState, C.JOINT_STATES, self.on_joints)
@@ -44,8 +44,9 @@ class HdNode(Node):
 
     def publish(self, samples):
         for t, s in samples:
-            hd = hd_m(s['load'], s['cop'], s['torso'], self.params.config)
-            self.hd_pub.publish(point(t, C.L5S1_FRAME, y=hd))
+            self.hd_out.msg.point.y = float(hd_m(s['load'], s['cop'], s['torso'],
+                                                  self.params.config))
+            self.hd_out.publish(t)
 
 
 def main(args=None):

@@ -11,7 +11,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
-from ergoskel_common.ros_io import STREAM_QOS, joint_values, stamp_ns, subscribe, wrench
+from ergoskel_common.ros_io import StampedPublisher, joint_values, stamp_ns, subscribe
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import Joiner
@@ -27,10 +27,13 @@ class RequiredTorqueNode(Node):
         self.params = StageParameters(self, rt.TorqueParams)
         self.inputs = Joiner(exact=('hd',), hold=('angles',))
         self.assisted = Joiner(exact=('sample', 'motor'))  # this node's sample + delivered torque
-        pub = lambda topic: self.create_publisher(WrenchStamped, topic, STREAM_QOS)  # noqa: E731
-        self.body_pub, self.spring_pub = pub(C.REQUIRED_TORQUE), pub(C.SPRING_TORQUE)
-        self.command_pub, self.bcf_pub = pub(C.TORQUE_COMMAND), pub(C.BCF)
-        self.bcf_assisted_pub = pub(C.BCF_ASSISTED)
+        def out(topic, frame):
+            return StampedPublisher(self, WrenchStamped, topic, frame)
+        self.body_out = out(C.REQUIRED_TORQUE, C.HIP_FRAME)
+        self.spring_out = out(C.SPRING_TORQUE, C.HIP_FRAME)
+        self.command_out = out(C.TORQUE_COMMAND, C.HIP_FRAME)
+        self.bcf_out = out(C.BCF, C.L5S1_FRAME)
+        self.bcf_assisted_out = out(C.BCF_ASSISTED, C.L5S1_FRAME)
         subscribe(self, PointStamped, C.HD, self.on_hd)
         subscribe(self, JointState, C.JOINT_STATES, self.on_joints)
         subscribe(self, JointState, C.MOTOR_JOINT, self.on_motor)
@@ -55,19 +58,21 @@ class RequiredTorqueNode(Node):
             body = rt.body_torque_nm(torso, s['hd'], p)
             spring = rt.spring_torque_nm(hip, p)
             command = rt.command_torque_nm(body, spring, torso, p)
-            self.body_pub.publish(wrench(t, C.HIP_FRAME, torque_x=body))
-            self.spring_pub.publish(wrench(t, C.HIP_FRAME, torque_x=spring))
-            self.command_pub.publish(wrench(t, C.HIP_FRAME, torque_x=command))
+            for out, torque_nm in ((self.body_out, body), (self.spring_out, spring),
+                                   (self.command_out, command)):
+                out.msg.wrench.torque.x = float(torque_nm)
+                out.publish(t)
             args = (torso, s['hd'], p.body_mass_kg, p.height_m, p.load_mass_kg)
-            self.bcf_pub.publish(wrench(t, C.L5S1_FRAME, force_z=bcf_n(*args)))
+            self.bcf_out.msg.wrench.force.z = float(bcf_n(*args))
+            self.bcf_out.publish(t)
             self.relieve(self.assisted.add('sample', t, (args, spring)))
 
     def relieve(self, samples):
         for t, s in samples:
             args, spring = s['sample']
             device_nm = 2.0 * (spring + s['motor'])  # both sides of the device
-            self.bcf_assisted_pub.publish(wrench(t, C.L5S1_FRAME,
-                                                 force_z=bcf_n(*args, device_nm)))
+            self.bcf_assisted_out.msg.wrench.force.z = float(bcf_n(*args, device_nm))
+            self.bcf_assisted_out.publish(t)
 
 
 def main(args=None):

@@ -15,7 +15,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
-from ergoskel_common.ros_io import STREAM_QOS, joint_state, stamp_ns, subscribe, vector
+from ergoskel_common.ros_io import StampedPublisher, stamp_ns, subscribe
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 
@@ -28,9 +28,10 @@ class MotorNode(Node):
         super().__init__('motor')
         self.params = StageParameters(self, MotorParams, on_change=self.on_params)
         self.motor = DcMotor(self.params.config)
-        self.joint_pub = self.create_publisher(JointState, C.MOTOR_JOINT, STREAM_QOS)
-        self.electrical_pub = self.create_publisher(Vector3Stamped, C.MOTOR_ELECTRICAL,
-                                                    STREAM_QOS)
+        self.joint_out = StampedPublisher(self, JointState, C.MOTOR_JOINT, C.HIP_FRAME)
+        self.joint_out.msg.name = [C.MOTOR_JOINT_NAME]
+        self.electrical_out = StampedPublisher(self, Vector3Stamped, C.MOTOR_ELECTRICAL,
+                                               C.HIP_FRAME)
         subscribe(self, Vector3Stamped, C.SAFETY_COMMAND, self.on_commands)
 
     def on_params(self, params):
@@ -41,10 +42,13 @@ class MotorNode(Node):
             t = stamp_ns(m)
             current_a, hip_rate, hip = m.vector.x, m.vector.y, m.vector.z
             out = self.motor.step(current_a, hip_rate)
-            self.joint_pub.publish(joint_state(t, C.HIP_FRAME, (C.MOTOR_JOINT_NAME,), [hip],
-                                               [hip_rate], [out.joint_torque_nm]))
-            self.electrical_pub.publish(vector(t, C.HIP_FRAME, x=out.current_a,
-                                               y=out.voltage_v, z=out.motor_speed_rad_s))
+            j = self.joint_out.msg
+            j.position, j.velocity, j.effort = [hip], [hip_rate], [float(out.joint_torque_nm)]
+            self.joint_out.publish(t)
+            e = self.electrical_out.msg.vector
+            e.x, e.y, e.z = (float(out.current_a), float(out.voltage_v),
+                             float(out.motor_speed_rad_s))
+            self.electrical_out.publish(t)
 
 
 def main(args=None):

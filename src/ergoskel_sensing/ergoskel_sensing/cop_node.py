@@ -9,7 +9,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
 from ergoskel_common import contract as C
-from ergoskel_common.ros_io import STREAM_QOS, cloud_columns, point, stamp_ns, subscribe
+from ergoskel_common.ros_io import StampedPublisher, cloud_columns, stamp_ns, subscribe
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 
@@ -21,13 +21,14 @@ class CopNode(Node):
     def __init__(self):
         super().__init__('cop')
         self.params = StageParameters(self, CopParams)
-        self.cop_pub = self.create_publisher(PointStamped, C.INSOLE_COP, STREAM_QOS)
+        self.cop_out = StampedPublisher(self, PointStamped, C.INSOLE_COP, C.INSOLE_FRAME)
         subscribe(self, PointCloud2, C.INSOLE_FORCES, self.on_forces)
 
     def on_forces(self, msgs):
         force = np.stack([cloud_columns(m, ('force',))[:, 0] for m in msgs])  # (n, 4)
         for m, cop in zip(msgs, cop_x(force, self.params.config)):
-            self.cop_pub.publish(point(stamp_ns(m), C.INSOLE_FRAME, x=cop))
+            self.cop_out.msg.point.x = float(cop)
+            self.cop_out.publish(stamp_ns(m))
 
 
 def main(args=None):

@@ -10,7 +10,8 @@ from rclpy.node import Node
 from sensor_msgs.msg import PointCloud2
 
 from ergoskel_common import contract as C
-from ergoskel_common.ros_io import STREAM_QOS, cloud, cloud_columns, stamp_ns, subscribe, wrench
+from ergoskel_common.ros_io import StampedPublisher, cloud_columns, fill_cloud, stamp_ns, \
+    subscribe
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 
@@ -22,8 +23,8 @@ class InsoleNode(Node):
     def __init__(self):
         super().__init__('insole')
         self.params = StageParameters(self, InsoleParams)
-        self.forces_pub = self.create_publisher(PointCloud2, C.INSOLE_FORCES, STREAM_QOS)
-        self.load_pub = self.create_publisher(WrenchStamped, C.INSOLE_LOAD, STREAM_QOS)
+        self.forces_out = StampedPublisher(self, PointCloud2, C.INSOLE_FORCES, C.INSOLE_FRAME)
+        self.load_out = StampedPublisher(self, WrenchStamped, C.INSOLE_LOAD, C.INSOLE_FRAME)
         subscribe(self, PointCloud2, C.INSOLE_VOLTAGE, self.on_voltage)
 
     def on_voltage(self, msgs):
@@ -33,8 +34,10 @@ class InsoleNode(Node):
         rows = np.concatenate([xyzv[..., :3], force[..., None], saturated[..., None]], axis=-1)
         for m, r, load in zip(msgs, rows, total_force(force, p)):
             t = stamp_ns(m)
-            self.forces_pub.publish(cloud(t, C.INSOLE_FRAME, C.FORCE_POINT_FIELDS, r))
-            self.load_pub.publish(wrench(t, C.INSOLE_FRAME, force_z=load))
+            fill_cloud(self.forces_out.msg, C.FORCE_POINT_FIELDS, r)
+            self.forces_out.publish(t)
+            self.load_out.msg.wrench.force.z = float(load)
+            self.load_out.publish(t)
 
 
 def main(args=None):

@@ -47,8 +47,11 @@ class SafetyNode(Node):
         self.params = StageParameters(self, SafetyParams)
         self.sup = Supervisor(self.params.config)
         self.frozen = FrozenRun()
-        self.joiner = Joiner(exact=('current', 'voltage', 'forces', 'load', 'cop'),
-                             hold=('joints',))
+        # A sample's readings are checked once they are all in, in one vectorised call for
+        # all that a wake-up completes (the loop's lock step does not hold them up); the
+        # PID's current then joins them.
+        self.readings = Joiner(exact=('voltage', 'forces', 'load', 'cop'), hold=('joints',))
+        self.joiner = Joiner(exact=('current', 'checked'))
         self.gate = LoopGate(self.params.config.loop_max_wait_samples)
         self.last = None          # (stamp, command, torso, hip, hip rate) of the last sample
         self.last_arrival = None  # node clock at the last sample
@@ -59,8 +62,7 @@ class SafetyNode(Node):
         # Served in this order at a wake-up that finds several ready: the e-stop first.
         subscribe(self, Bool, C.ESTOP, self.on_estop, COMMAND_QOS)
         subscribe(self, Vector3Stamped, C.MOTOR_ELECTRICAL, self.on_electrical)
-        subscribe(self, Vector3Stamped, C.CURRENT_COMMAND,
-                  lambda ms: self.on_inputs('current', ms, lambda m: m.vector.x))
+        subscribe(self, Vector3Stamped, C.CURRENT_COMMAND, self.on_current)
         subscribe(self, PointCloud2, C.INSOLE_VOLTAGE, lambda ms: self.on_inputs(
             'voltage', ms, lambda m: cloud_columns(m, C.VOLTAGE_POINT_FIELDS)[:, 3]))
         subscribe(self, PointCloud2, C.INSOLE_FORCES, lambda ms: self.on_inputs(
@@ -78,15 +80,18 @@ class SafetyNode(Node):
     # --- inputs -----------------------------------------------------------------------------
 
     def on_inputs(self, key, msgs, value):
-        self.judge([s for m in msgs for s in self.joiner.add(key, stamp_ns(m), value(m))])
+        self.check([s for m in msgs for s in self.readings.add(key, stamp_ns(m), value(m))])
 
     def on_joints(self, msgs):
         released = []
         for m in msgs:
             (hip, torso), (hip_rate, _) = joint_values(m, C.DEVICE_JOINTS)
             t = stamp_ns(m)
-            released += self.joiner.add('joints', t, (t, hip, torso, hip_rate))
-        self.judge(released)
+            released += self.readings.add('joints', t, (t, hip, torso, hip_rate))
+        self.check(released)
+
+    def on_current(self, msgs):
+        self.judge([s for m in msgs for s in self.joiner.add('current', stamp_ns(m), m.vector.x)])
 
     def on_electrical(self, msgs):
         released = []
@@ -95,30 +100,36 @@ class SafetyNode(Node):
             released += self.gate.measurement(stamp_ns(m), (v.x, v.y, v.z))
         self.act(released)
 
+    def check(self, samples):
+        """Fault bits of complete readings, then on to the join with the PID's current."""
+        if not samples:
+            return
+        p = self.params.config
+        _, hip, torso, hip_rate = np.array([s['joints'] for _, s in samples]).T
+        forces = np.stack([s['forces'] for _, s in samples])  # (n, 4, [force, saturated])
+        volts = np.stack([s['voltage'] for _, s in samples]).astype(float)
+        faults = reading_faults(
+            p, voltage_v=volts, force_n=forces[..., 0], saturated=forces[..., 1] > 0.5,
+            total_force_n=[s['load'] for _, s in samples], cop_m=[s['cop'] for _, s in samples],
+            torso_rad=torso, hip_rad=hip, hip_rate_rad_s=hip_rate,
+            insole_age_s=np.zeros(len(samples)),
+            joints_age_s=[(t - s['joints'][0]) * 1e-9 for t, s in samples],
+            frozen=frozen_flags(volts, p, self.frozen))
+        self.judge([r for (t, s), f in zip(samples, faults.tolist())
+                    for r in self.joiner.add('checked', t, (s['joints'][1:], f))])
+
     def judge(self, samples):
         self.act([r for t, s in samples for r in self.gate.setpoint(t, s)])
 
     # --- the supervisor ---------------------------------------------------------------------
 
     def act(self, samples):
-        if not samples:
-            return
-        p = self.params.config
-        _, hip, torso, hip_rate = np.array([s['joints'] for _, s, _ in samples]).T
-        forces = np.stack([s['forces'] for _, s, _ in samples])  # (n, 4, [force, saturated])
-        volts = np.stack([s['voltage'] for _, s, _ in samples]).astype(float)
-        faults = reading_faults(
-            p, voltage_v=volts, force_n=forces[..., 0], saturated=forces[..., 1] > 0.5,
-            total_force_n=[s['load'] for _, s, _ in samples],
-            cop_m=[s['cop'] for _, s, _ in samples], torso_rad=torso, hip_rad=hip,
-            hip_rate_rad_s=hip_rate, insole_age_s=np.zeros(len(samples)),
-            joints_age_s=[(t - s['joints'][0]) * 1e-9 for t, s, _ in samples],
-            frozen=frozen_flags(volts, p, self.frozen))
-        self.last_arrival = self.get_clock().now()
-        for (t, s, measured), f in zip(samples, faults.tolist()):
-            _, hip, torso, hip_rate = s['joints']
+        if samples:
+            self.last_arrival = self.get_clock().now()
+        for t, s, measured in samples:
+            (hip, torso, hip_rate), faults = s['checked']
             self.last = (t, s['current'], torso, hip, hip_rate)
-            self.step(t, s['current'], f, torso, hip, hip_rate,
+            self.step(t, s['current'], faults, torso, hip, hip_rate,
                       measured if measured is not None else (0.0, 0.0, 0.0))
 
     def step(self, t, command, faults, torso, hip, hip_rate, measured):

@@ -78,7 +78,7 @@ pid:
     # controller period; the seed sampled at 1 kHz [s, range [1e-05, 0.1], read-only]
     sample_period_s: 0.001
     # live graph only: setpoints that may queue while the PID waits for the drive to answer its last command; past that it acts on the newest answer (the replay never waits: it has no transport) [samples, range [0, 1000], read-only]
-    loop_max_wait_samples: 10
+    loop_max_wait_samples: 2
 
 safety:
   ros__parameters:
@@ -121,7 +121,7 @@ safety:
     # supervisor period, the sample period [s, range [1e-05, 0.1], read-only]
     sample_period_s: 0.001
     # live graph only: setpoints that may queue while the supervisor waits for the drive to answer its last command; past that it acts on the newest answer (the replay never waits: it has no transport) [samples, range [0, 1000], read-only]
-    loop_max_wait_samples: 10
+    loop_max_wait_samples: 2
 
 motor:
   ros__parameters:

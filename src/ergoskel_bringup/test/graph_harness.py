@@ -46,8 +46,8 @@ def params_file_for_tests() -> str:
 
     At a play rate of 0.25 the default 20 ms of bag time are 80 ms of wall time, which
     a loaded machine can stall for; a trip would then (rightly) change the command. So
-    would a loop that stopped waiting for the drive (10 samples are 100 ms at 0.1x, and
-    the first samples after start-up can take that long): the tests check the order.
+    would a loop that stopped waiting for the drive (2 samples are 20 ms at 0.1x, and
+    the first samples after start-up can take far longer): the tests check the order.
     """
     share = get_package_share_directory('ergoskel_bringup')
     doc = yaml.safe_load(Path(share, 'config', 'ergoskel.yaml').read_text())

@@ -160,7 +160,7 @@ class SafetyParams:
     sample_period_s: float = param(0.001, read_only=True, unit='s', low=1e-5, high=0.1,
                                    doc='supervisor period, the sample period')
     loop_max_wait_samples: int = param(
-        10, unit='samples', low=0, high=1000, read_only=True,
+        2, unit='samples', low=0, high=1000, read_only=True,
         doc='live graph only: setpoints that may queue while the supervisor waits for the drive '
             'to answer its last command; past that it acts on the newest answer (the replay '
             'never waits: it has no transport)')

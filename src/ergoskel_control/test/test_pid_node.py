@@ -73,7 +73,7 @@ def test_pid_node_waits_no_longer_than_loop_max_wait_samples(ros):
                    C.SAFETY_COMMAND: Vector3Stamped})
     try:
         wait = node.params.config.loop_max_wait_samples
-        assert wait == 10
+        assert wait >= 1
         for t in range(wait + 3):  # the motor never answers
             probe.publish(C.TORQUE_COMMAND, wrench(t, C.HIP_FRAME, torque_x=20.0))
         probe.wait_for(C.CURRENT_COMMAND, 3)

@@ -1,5 +1,5 @@
 """Messages of the ergoskel contract to and from plain numbers, and the graph's subscriptions
-(rclpy glue).
+and publishers (rclpy glue).
 
 QoS: every topic of the graph is a 1 kHz stream whose every sample counts
 (the closed loop and the comparison with the replay need them all), so it is
@@ -9,6 +9,7 @@ instead of silently losing samples. VOLATILE: a late joiner gets no history.
 Subscriptions take every message queued at a wake-up (:func:`subscribe`): a
 wake-up costs far more than a take (about 15 us), so a node that fell behind
 catches up in one wake-up instead of one per sample (see ros_executor).
+Publishers refill one message per topic (:class:`StampedPublisher`).
 """
 
 from __future__ import annotations

@@ -7,15 +7,15 @@ than everything a sample needs (bench/live_graph_bench.py). At 1 kHz and seven
 nodes that alone fills both cores.
 
 :class:`StreamExecutor` keeps the stock executor for everything and adds a
-fast path: it waits on one wait set of the nodes' subscriptions, timers and
-services, made again only when those change, and takes and calls the ready
-subscriptions made by :func:`ergoskel_common.ros_io.subscribe` itself, in
-the order they were made. When anything else is ready (a timer, a parameter
-or re-arm service, another subscription), and at least every
-``FULL_PASS_S``, the stock ``spin_once`` then runs and serves it as usual,
-QoS events and guard conditions included; a shutdown or Ctrl-C is seen
-within that time too. The wait set and the take are the calls rclpy's own
-executor and ``rclpy.wait_for_message`` make.
+fast path: it waits on one wait set of the nodes' subscriptions, timers,
+services and clients, made again only when those change, and takes and
+calls the ready subscriptions made by :func:`ergoskel_common.ros_io.subscribe`
+itself, in the order they were made. When anything else is ready (a timer,
+a parameter or re-arm service, a client's response, another subscription)
+the stock ``spin_once`` then runs and serves it as usual; it also runs at
+least every ``FULL_PASS_S``, for QoS events and guard conditions, so a
+shutdown or Ctrl-C is seen within that time too. The wait set and the take
+are the calls rclpy's own executor and ``rclpy.wait_for_message`` make.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ class StreamExecutor(SingleThreadedExecutor):
         super().__init__(context=context)
         self._key = None
         self._wait_set = None
-        self._entities = ((), (), ())
+        self._entities = ((), (), (), ())
         self._next_full = 0.0
 
     def _refresh(self):
@@ -45,11 +45,12 @@ class StreamExecutor(SingleThreadedExecutor):
         subs = tuple(s for n in nodes for s in n.subscriptions)
         timers = tuple(t for n in nodes for t in n.timers)
         services = tuple(s for n in nodes for s in n.services)
-        key = tuple(map(id, subs + timers + services))
-        if key != self._key:
-            self._key, self._entities = key, (subs, timers, services)
-            self._wait_set = _rclpy.WaitSet(len(subs), 0, len(timers), 0, len(services), 0,
-                                            self.context.handle)
+        clients = tuple(c for n in nodes for c in n.clients)
+        key = tuple(map(id, subs + timers + services + clients))
+        if key != self._key:  # the cache holds the entities, so their ids stay theirs
+            self._key, self._entities = key, (subs, timers, services, clients)
+            self._wait_set = _rclpy.WaitSet(len(subs), 0, len(timers), len(clients),
+                                            len(services), 0, self.context.handle)
         return self._entities
 
     def spin_once(self, timeout_sec: float | None = None) -> None:
@@ -58,7 +59,7 @@ class StreamExecutor(SingleThreadedExecutor):
             self._next_full = now + self.FULL_PASS_S
             super().spin_once(timeout_sec=0.0)
             return
-        subs, timers, services = self._refresh()
+        subs, timers, services, clients = self._refresh()
         wait_s = self._next_full - now
         if timeout_sec is not None and timeout_sec >= 0.0:
             wait_s = min(wait_s, timeout_sec)
@@ -70,6 +71,8 @@ class StreamExecutor(SingleThreadedExecutor):
             ws.add_timer(t.handle)
         for s in services:
             ws.add_service(s.handle)
+        for c in clients:
+            ws.add_client(c.handle)
         ws.wait(int(math.ceil(wait_s * 1e9)))
         if not self.context.ok():
             raise ExternalShutdownException()
@@ -86,6 +89,7 @@ class StreamExecutor(SingleThreadedExecutor):
             if taken is not None:
                 s.callback(taken[0])
         # The streams are drained, so the stock pass finds what else is ready.
-        if others or ws.get_ready_entities('timer') or ws.get_ready_entities('service'):
+        if (others or ws.get_ready_entities('timer') or ws.get_ready_entities('service')
+                or ws.get_ready_entities('client')):
             self._next_full = time.monotonic() + self.FULL_PASS_S
             super().spin_once(timeout_sec=0.0)

@@ -146,6 +146,20 @@ def build(cls: type[T], values: Mapping[str, Any] | None = None, base: T | None 
     return cfg
 
 
+def read_yaml(path: Path, what: str, error: type[Exception]):
+    """The YAML document in ``path``; an unreadable or malformed file raises ``error`` with one
+    line naming the file, ``what`` it is, and where the YAML breaks."""
+    try:
+        return yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise error(f'{path}: cannot read {what} ({exc.strerror or exc})') from exc
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, 'problem_mark', None)
+        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+        why = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
+        raise error(f'{path}: {what} is not valid YAML{where}: {why}') from exc
+
+
 def load_yaml(path: str | Path) -> dict[str, dict[str, Any]]:
     """Read a ROS 2 parameter file: ``{node: {ros__parameters: {name: value}}}``.
 
@@ -153,15 +167,7 @@ def load_yaml(path: str | Path) -> dict[str, dict[str, Any]]:
     :class:`ParamError` naming the file and the problem.
     """
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise ParamError(f'{path}: cannot read parameter file ({exc.strerror})') from exc
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, 'problem_mark', None)
-        where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
-        why = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
-        raise ParamError(f'{path}: not valid YAML{where}: {why}') from exc
+    doc = read_yaml(path, 'parameter file', ParamError)
     if doc is None:
         return {}
     if not isinstance(doc, dict):

@@ -140,9 +140,11 @@ def fill_cloud(msg: PointCloud2, field_names, rows: np.ndarray) -> PointCloud2:
     fields, dtype = _layout(tuple(field_names))
     data = np.ascontiguousarray(rows, dtype='<f8')
     n = data.shape[0]
-    msg.height, msg.width, msg.fields, msg.is_bigendian = 1, n, fields, False
-    msg.point_step, msg.row_step = dtype.itemsize, dtype.itemsize * n
-    msg.data, msg.is_dense = array.array('B', data.tobytes()), False
+    if msg.fields is not fields:  # a refilled message keeps its layout: set it once
+        msg.height, msg.fields, msg.is_bigendian = 1, fields, False
+        msg.point_step, msg.is_dense = dtype.itemsize, False
+    msg.width, msg.row_step = n, dtype.itemsize * n
+    msg.data = array.array('B', data.tobytes())
     return msg
 
 

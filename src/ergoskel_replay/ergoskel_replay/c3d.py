@@ -52,8 +52,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import yaml
 
+from ergoskel_common.params import read_yaml
 from ergoskel_sensing.cop import CopParams
 
 from . import topics as T
@@ -119,12 +119,7 @@ def load_map(path) -> dict:
     with the file's entries, ready for ``convert(c3d, out, **load_map(path))``.
     """
     path = Path(path)
-    try:
-        doc = yaml.safe_load(path.read_text())
-    except OSError as exc:
-        raise C3dError(f'{path}: cannot read label map ({exc.strerror or exc})') from exc
-    except yaml.YAMLError as exc:
-        raise C3dError(f'{path}: label map is not valid YAML ({_one_line(exc)})') from exc
+    doc = read_yaml(path, 'label map', C3dError)
     doc = {} if doc is None else doc
     if not isinstance(doc, dict):
         raise C3dError(f'{path}: label map must be a mapping with keys markers and analogs')

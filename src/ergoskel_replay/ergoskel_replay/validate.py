@@ -268,6 +268,14 @@ def _report(bags: list[Path], sizes: list[int], pooled: dict, per_bag: dict,
     return '\n'.join(lines)
 
 
+def _samples(ax, x, y, saturated) -> None:
+    """Sample points, those with a saturated sensor in red."""
+    ax.plot(x[~saturated], y[~saturated], '.', ms=2, alpha=0.4, label='samples', rasterized=True)
+    if np.any(saturated):
+        ax.plot(x[saturated], y[saturated], '.', ms=2, color='tab:red', alpha=0.6,
+                label='a sensor saturated', rasterized=True)
+
+
 def _figures(out_dir: Path, first: tuple[str, np.ndarray, dict], pooled_pairs: dict,
              pooled: dict) -> dict[str, list[tuple[str, Path]]]:
     """Per quantity: time series (first bag), Bland-Altman and scatter (all bags)."""
@@ -297,10 +305,7 @@ def _figures(out_dir: Path, first: tuple[str, np.ndarray, dict], pooled_pairs: d
         e, tr, sat = q.scale * e[ok], q.scale * tr[ok], sat[ok]
         fig, ax = plt.subplots(figsize=(6, 4.5), constrained_layout=True)
         mean, diff = 0.5 * (e + tr), e - tr
-        ax.plot(mean[~sat], diff[~sat], '.', ms=2, alpha=0.4, label='samples', rasterized=True)
-        if np.any(sat):
-            ax.plot(mean[sat], diff[sat], '.', ms=2, color='tab:red', alpha=0.6,
-                    label='a sensor saturated', rasterized=True)
+        _samples(ax, mean, diff, sat)
         ax.axhline(a.mean_diff, color='k', lw=1.2, label=f'bias {a.mean_diff:.4g}')
         for v in (a.loa_low, a.loa_high):
             ax.axhline(v, color='k', ls='--', lw=1)
@@ -314,10 +319,7 @@ def _figures(out_dir: Path, first: tuple[str, np.ndarray, dict], pooled_pairs: d
         plt.close(fig)
 
         fig, ax = plt.subplots(figsize=(5, 5), constrained_layout=True)
-        ax.plot(tr[~sat], e[~sat], '.', ms=2, alpha=0.4, label='samples', rasterized=True)
-        if np.any(sat):
-            ax.plot(tr[sat], e[sat], '.', ms=2, color='tab:red', alpha=0.6,
-                    label='a sensor saturated', rasterized=True)
+        _samples(ax, tr, e, sat)
         lim = [min(tr.min(), e.min()), max(tr.max(), e.max())]
         ax.plot(lim, lim, 'k', lw=1, label='identity')
         ax.set_xlabel(f'truth: {q.truth} [{q.unit}]')

@@ -11,7 +11,7 @@ Measures, side by side in this one run:
 * ``graph, processes``: the ergoskel graph as users launch it, one process per node
   (``ros2 run``, so each on ergoskel_common's StreamExecutor);
 * ``graph, one process``: the same nodes in one process (``ros2 run ergoskel_bringup graph``,
-  what ``composed:=true`` launches).
+  what ``composed:=true`` launches), their topics to each other delivered in-process.
 
 A source offers samples at 1 kHz (catching up on late ones, so the offered rate holds;
 ``on time`` is the share of samples sent within a period of when they were due), each

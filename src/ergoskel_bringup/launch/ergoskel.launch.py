@@ -5,7 +5,8 @@
     ros2 launch ergoskel_bringup ergoskel.launch.py params_file:=my.yaml composed:=true
 
 With ``composed:=true`` the same seven nodes share one process
-(``ergoskel_bringup graph``), which carries more samples a second.
+(``ergoskel_bringup graph``) and hand their topics to each other in-process:
+the configuration that holds 1 kHz (README, "How fast the live graph is").
 
 With ``bag:=``, the nodes run on the bag's clock (``use_sim_time``) and the
 bag is played with ``--clock`` after ``play_delay`` seconds, so every node

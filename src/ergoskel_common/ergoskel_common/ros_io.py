@@ -9,7 +9,10 @@ instead of silently losing samples. VOLATILE: a late joiner gets no history.
 Subscriptions take every message queued at a wake-up (:func:`subscribe`): a
 wake-up costs far more than a take (about 15 us), so a node that fell behind
 catches up in one wake-up instead of one per sample (see ros_executor).
-Publishers refill one message per topic (:class:`StampedPublisher`).
+Publishers refill one message per topic (:class:`StampedPublisher`), publish
+it only to subscribers that are there, and hand it straight to the
+subscriptions of nodes composed into the same process
+(:meth:`ergoskel_common.ros_executor.StreamExecutor.compose`).
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ from sensor_msgs.msg import JointState, PointCloud2, PointField
 from sensor_msgs_py import point_cloud2
 from std_msgs.msg import Header
 
-from .ros_executor import STREAM_MARK
+from .ros_executor import STAMPED_MARK, STREAM_MARK
 
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
@@ -51,7 +54,7 @@ def subscribe(node, msg_type, topic: str, on_messages, qos: QoSProfile = STREAM_
         on_messages(batch)
 
     sub = node.create_subscription(msg_type, topic, take_queued, qos)
-    setattr(sub, STREAM_MARK, True)  # StreamExecutor may call it directly
+    setattr(sub, STREAM_MARK, on_messages)  # StreamExecutor may call it directly
     return sub
 
 
@@ -62,17 +65,53 @@ class StampedPublisher:
     WrenchStamped built and published takes 30 us, refilled 11 us, and a sample
     makes 13), and ``publish`` has serialised the message when it returns, so one
     object serves every sample. Fill ``msg``, then :meth:`publish` it with its stamp.
+
+    As rclcpp does with intra-process delivery, a message goes to DDS only when a
+    subscriber is matched (a VOLATILE sample with none is dropped by DDS anyway,
+    after costing its conversion), and to ``local``, the queues of subscriptions in
+    this process (``StreamExecutor.compose``), as the object itself: ``msg`` is then
+    a copy of it to refill, with every field as published.
     """
 
     def __init__(self, node, msg_type, topic: str, frame: str, qos: QoSProfile = STREAM_QOS):
         self._pub = node.create_publisher(msg_type, topic, qos)
+        setattr(self._pub, STAMPED_MARK, self)
+        self.local: list[list] = []
         self.msg = msg_type()
         self.msg.header.frame_id = frame
-        self._stamp = self.msg.header.stamp
 
     def publish(self, t_ns: int) -> None:
-        self._stamp.sec, self._stamp.nanosec = divmod(t_ns, 1_000_000_000)
-        self._pub.publish(self.msg)
+        msg = self.msg
+        stamp = msg.header.stamp
+        stamp.sec, stamp.nanosec = divmod(t_ns, 1_000_000_000)
+        if self._pub.get_subscription_count():
+            self._pub.publish(msg)
+        if self.local:
+            for queue in self.local:
+                queue.append(msg)
+            self.msg = copy_message(msg)
+
+
+_COPY_PLANS: dict = {}
+
+
+def copy_message(msg):
+    """A copy of a rosidl message whose nested messages are copies and whose other field
+    values are shared: a node refills nested fields in place (``msg.wrench.force.z = f``)
+    but assigns sequences whole. It keeps what a node set once (frame, joint names, a
+    cloud's layout) and costs less than rosidl's constructor (2.0 against 2.8 us for
+    a WrenchStamped), whose field checks it skips."""
+    cls = type(msg)
+    plan = _COPY_PLANS.get(cls)
+    if plan is None:
+        plan = _COPY_PLANS[cls] = tuple(
+            (slot, hasattr(type(getattr(msg, slot)), '_fields_and_field_types'))
+            for slot in cls.__slots__)
+    new = cls.__new__(cls)
+    for slot, nested in plan:
+        value = getattr(msg, slot)
+        setattr(new, slot, copy_message(value) if nested else value)
+    return new
 
 
 def stamp_ns(msg) -> int:

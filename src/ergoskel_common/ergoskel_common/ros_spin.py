@@ -1,6 +1,7 @@
 """Every node's ``main``: init, spin until Ctrl-C or launch shutdown, clean up (rclpy glue).
 
-The shape of ``demo_nodes_py``'s mains, written once, on the :class:`StreamExecutor`.
+The shape of ``demo_nodes_py``'s mains, written once, on the :class:`StreamExecutor`; nodes
+spun together get their topics to each other in-process (``StreamExecutor.compose``).
 """
 
 from __future__ import annotations
@@ -18,6 +19,9 @@ def spin(*node_classes, args=None) -> None:
     executor = StreamExecutor()
     for node in nodes:
         executor.add_node(node)
+    composed = executor.compose()
+    if composed:
+        nodes[0].get_logger().info('delivered in this process: ' + ', '.join(composed))
     try:
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

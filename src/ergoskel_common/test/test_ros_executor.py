@@ -1,4 +1,5 @@
-"""StreamExecutor under real rclpy: streams taken whole, in order; timers, services served."""
+"""StreamExecutor under real rclpy: streams taken whole, in order; timers, services served;
+nodes composed in one process get each other's topics in-process, once, as published."""
 
 import time
 
@@ -11,7 +12,8 @@ from geometry_msgs.msg import Vector3Stamped  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from ergoskel_common.ros_executor import StreamExecutor  # noqa: E402
-from ergoskel_common.ros_io import STREAM_QOS, stamp_ns, subscribe, vector  # noqa: E402
+from ergoskel_common.ros_io import STREAM_QOS, StampedPublisher, stamp_ns, subscribe, \
+    vector  # noqa: E402
 
 
 @pytest.fixture
@@ -62,3 +64,40 @@ def test_streams_come_whole_and_in_order_beside_timers_and_services(ros):
         executor.shutdown()
         node.destroy_node()
         peer.destroy_node()
+
+
+def test_composed_nodes_get_each_others_stream_in_process_once_each_as_published(ros):
+    maker = rclpy.create_node('maker')
+    user = rclpy.create_node('user')
+    watcher = rclpy.create_node('watcher')  # stands for another process: a DDS subscriber
+    out = StampedPublisher(maker, Vector3Stamped, '/made', 'hip')
+    batches, watched, heard = [], [], []
+    subscribe(user, Vector3Stamped, '/made', batches.append)
+    subscribe(user, Vector3Stamped, '/outside', heard.extend)  # no publisher in the process
+    watcher.create_subscription(Vector3Stamped, '/made', watched.append, STREAM_QOS)
+    outside = watcher.create_publisher(Vector3Stamped, '/outside', STREAM_QOS)
+    executor = StreamExecutor()
+    for node in (maker, user, watcher):
+        executor.add_node(node)
+    try:
+        assert executor.compose() == ['/made']
+        assert [s.topic_name for s in user.subscriptions] == ['/outside']  # no second copy
+        spin_until(executor, lambda: out._pub.get_subscription_count() == 1 and
+                   outside.get_subscription_count() == 1)
+        for k in range(300):  # one message object, refilled: each must arrive as it was
+            out.msg.vector.x = float(k)
+            out.publish(k)
+        outside.publish(vector(5, 'f'))
+        spin_until(executor, lambda: sum(map(len, batches)) == 300 and len(watched) == 300
+                   and heard)
+        got = [m for batch in batches for m in batch]
+        assert [stamp_ns(m) for m in got] == list(range(300))
+        assert [m.vector.x for m in got] == [float(k) for k in range(300)]
+        assert {m.header.frame_id for m in got} == {'hip'}
+        assert len(batches) < 300  # what queued between wake-ups comes whole
+        assert [m.vector.x for m in watched] == [float(k) for k in range(300)]
+        assert stamp_ns(heard[0]) == 5  # other topics still come over DDS
+    finally:
+        executor.shutdown()
+        for node in (maker, user, watcher):
+            node.destroy_node()

@@ -325,7 +325,7 @@ def report(rows, seconds):
     print(f'{"configuration":<20} {"offered":>8} {"on time":>7} {"in":>6} {"out":>6} '
           f'{"dropped":>7} {"p50 ms":>7} {"p99 ms":>7} {"max ms":>7} {"lag+ ms":>8} '
           f'{"wd":>5}  CPU % per process')
-    base = None
+    base = {}
     for r in rows:
         # Commands of the samples sent, once each; the supervisor's watchdog ticks (half a
         # period off the grid) are not samples.
@@ -344,11 +344,12 @@ def report(rows, seconds):
               f'{100 * (1 - r["late"] / max(r["sent"], 1)):6.0f}% {r["sent"]:6d} {n:6d} '
               f'{r["sent"] - n:7d} {p50:7.2f} {p99:7.2f} {mx:7.1f} {growth:8.2f} {ticks:5d}  '
               f'{cpu}')
-        if r['label'] == 'chain, processes':
-            base = (p99, r['sent'] - n)
-        elif base and r['label'].startswith('graph'):
-            print(f'{"":<20} p99 / chain p99: {p99 / base[0]:.2f}; drops {r["sent"] - n} '
-                  f'(chain {base[1]})')
+        kind, layout = r['label'].split(', ')  # like against like: processes, one process
+        if kind == 'chain':
+            base[layout] = (p99, r['sent'] - n)
+        elif layout in base:
+            print(f'{"":<20} p99 / chain p99 ({layout}): {p99 / base[layout][0]:.2f}; '
+                  f'drops {r["sent"] - n} (chain {base[layout][1]})')
 
 
 def main() -> None:

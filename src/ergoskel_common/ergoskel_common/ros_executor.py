@@ -10,9 +10,11 @@ nodes that alone fills both cores.
 fast path: it waits on one wait set of the nodes' subscriptions, timers,
 services and clients, made again only when those change, and takes and
 calls the ready subscriptions made by :func:`ergoskel_common.ros_io.subscribe`
-itself, in the order they were made. When anything else is ready (a timer,
-a parameter or re-arm service, a client's response, another subscription)
-the stock ``spin_once`` then runs and serves it as usual; it also runs at
+itself, in the order they were made, then the due timers (the supervisor's
+100 Hz watchdog would otherwise cost a stock pass each tick). When anything
+else is ready (a parameter or re-arm service, a client's response, another
+subscription, a coroutine timer) the stock ``spin_once`` then runs and
+serves it as usual; it also runs at
 least every ``FULL_PASS_S``, for QoS events and guard conditions, so a
 shutdown or Ctrl-C is seen within that time too. The wait set and the take
 are the calls rclpy's own executor and ``rclpy.wait_for_message`` make.
@@ -27,6 +29,7 @@ Python runs on.
 
 from __future__ import annotations
 
+import inspect
 import math
 import time
 
@@ -149,8 +152,20 @@ class StreamExecutor(SingleThreadedExecutor):
                 taken = s.handle.take_message(s.msg_type, s.raw)
             if taken is not None:
                 s.callback(taken[0])
+        ready = ws.get_ready_entities('timer')
+        for t in timers:
+            if t.handle.pointer not in ready:
+                continue
+            if inspect.iscoroutinefunction(t.callback):
+                others = True
+                continue
+            with t.handle:  # what the stock executor does: rcl may flag a cancelled timer
+                due = t.handle.is_timer_ready()
+                if due:
+                    t.handle.call_timer()
+            if due:
+                t.callback()
         # The streams are drained, so the stock pass finds what else is ready.
-        if (others or ws.get_ready_entities('timer') or ws.get_ready_entities('service')
-                or ws.get_ready_entities('client')):
+        if others or ws.get_ready_entities('service') or ws.get_ready_entities('client'):
             self._next_full = time.monotonic() + self.FULL_PASS_S
             super().spin_once(timeout_sec=0.0)

@@ -33,11 +33,29 @@ import inspect
 import math
 import time
 
+from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 STREAM_MARK = '_ergoskel_stream'  # on ros_io.subscribe's subscriptions: their on_messages
 STAMPED_MARK = '_ergoskel_stamped'  # on ros_io.StampedPublisher's publishers: the StampedPublisher
+
+
+class _InProcess(CallbackGroup):
+    """The group of a composed subscription, whose messages come in-process: never executed,
+    so that no executor, stock or stream, takes from its DDS reader."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
+IN_PROCESS = _InProcess()
 
 
 class StreamExecutor(SingleThreadedExecutor):
@@ -57,11 +75,13 @@ class StreamExecutor(SingleThreadedExecutor):
         """Deliver in this process each stream topic that a node of this executor publishes.
 
         Call it once every node is added. Each ``ros_io.subscribe`` subscription whose
-        topic and type a ``StampedPublisher`` of these nodes has is replaced by a queue
-        that publisher fills and :meth:`spin_once` hands on, whole, to its callback. Its
-        DDS subscription is destroyed, so that no message comes twice: another process
-        publishing on such a topic is then not heard (two publishers of one stream would
-        be a wiring fault anyway). Publishers still publish to other processes' subscribers.
+        topic and type a ``StampedPublisher`` of these nodes has gets a queue that the
+        publisher fills and :meth:`spin_once` hands on, whole, to its callback. Its DDS
+        subscription stays, so the graph looks as it does with one process a node
+        (``ros2 node info``, rqt_graph), but no executor takes from it, so nothing comes
+        twice: another process publishing on such a topic is not heard (two publishers
+        of one stream would be a wiring fault anyway). As in rclcpp, publishers send to
+        DDS only for subscribers beyond these (a recorder, another process).
         Returns the topics composed.
         """
         publishers = {}
@@ -72,17 +92,17 @@ class StreamExecutor(SingleThreadedExecutor):
                     publishers.setdefault((pub.topic_name, pub.msg_type), []).append(stamped)
         composed = set()
         for node in self.get_nodes():
-            for sub in list(node.subscriptions):
+            for sub in node.subscriptions:
                 on_messages = getattr(sub, STREAM_MARK, None)
                 local = publishers.get((sub.topic_name, sub.msg_type))
-                if on_messages is None or not local:
+                if on_messages is None or not local or sub.callback_group is IN_PROCESS:
                     continue
                 queue = []
                 for stamped in local:
                     stamped.local.append(queue)
                 self._local.append((queue, on_messages))
                 composed.add(sub.topic_name)
-                node.destroy_subscription(sub)
+                sub.callback_group = IN_PROCESS
         return sorted(composed)
 
     def _deliver_local(self) -> None:
@@ -102,7 +122,8 @@ class StreamExecutor(SingleThreadedExecutor):
 
     def _refresh(self):
         nodes = self.get_nodes()
-        subs = tuple(s for n in nodes for s in n.subscriptions)
+        subs = tuple(s for n in nodes for s in n.subscriptions
+                     if s.callback_group is not IN_PROCESS)
         timers = tuple(t for n in nodes for t in n.timers)
         services = tuple(s for n in nodes for s in n.services)
         clients = tuple(c for n in nodes for c in n.clients)

@@ -1,12 +1,14 @@
 """graph: every stage of the ergoskel graph in one process, on one StreamExecutor.
 
     ros2 run ergoskel_bringup graph --ros-args --params-file ergoskel.yaml
-    ros2 launch ergoskel_bringup ergoskel.launch.py composed:=true
+    ros2 launch ergoskel_bringup ergoskel.launch.py     # what it launches by default
 
 Each stage is still its own node, with the names, parameters, topics and QoS
-that ``ros2 run`` gives it alone; only the process is shared. That spares the
-samples the hops between processes, which cost a receiving process about
-100 us of CPU a message on a 2-core machine (bench/live_graph_bench.py); the
+that ``ros2 run`` gives it alone; only the process is shared, and the topics
+one stage publishes to another are handed over in-process
+(``StreamExecutor.compose``). That spares each sample 14 DDS deliveries
+between the stages, which cost a receiving process 100-180 us of CPU each
+between processes and 10-25 us within one (bench/live_graph_bench.py); the
 price is that a crash of one stage stops them all.
 """
 

@@ -1,12 +1,15 @@
-"""The whole ergoskel graph: one process per stage, one parameter file; optionally play and record.
+"""The whole ergoskel graph: seven stage nodes, one parameter file; optionally play and record.
 
     ros2 launch ergoskel_bringup ergoskel.launch.py
     ros2 launch ergoskel_bringup ergoskel.launch.py bag:=bags/stoop_10kg record:=out/live
-    ros2 launch ergoskel_bringup ergoskel.launch.py params_file:=my.yaml composed:=true
+    ros2 launch ergoskel_bringup ergoskel.launch.py params_file:=my.yaml composed:=false
 
-With ``composed:=true`` the same seven nodes share one process
-(``ergoskel_bringup graph``) and hand their topics to each other in-process:
-the configuration that holds 1 kHz (README, "How fast the live graph is").
+By default the seven nodes share one process (``ergoskel_bringup graph``) and
+hand their topics to each other in-process: the layout that holds 1 kHz on a
+2-core machine (README, "How fast the live graph is"). With
+``composed:=false`` each node runs in its own process, as ``ros2 run`` starts
+it: a crash then stops one stage only, but DDS between processes costs more
+CPU than such a machine has at 1 kHz.
 
 With ``bag:=``, the nodes run on the bag's clock (``use_sim_time``) and the
 bag is played with ``--clock`` after ``play_delay`` seconds, so every node
@@ -55,8 +58,9 @@ def generate_launch_description():
                               description='seconds between start and the first played sample'),
         DeclareLaunchArgument('drain_s', default_value='3.0',
                               description='seconds to keep running after the bag has played'),
-        DeclareLaunchArgument('composed', default_value='false',
-                              description='run the seven nodes in one process'),
+        DeclareLaunchArgument('composed', default_value='true',
+                              description='run the seven nodes in one process (false: one '
+                              'process each, isolated but too slow for 1 kHz on 2 cores)'),
         DeclareLaunchArgument(
             'use_sim_time', description='run on the bag clock (default: when a bag is played)',
             default_value=PythonExpression(["'true' if '", LaunchConfiguration('bag'),

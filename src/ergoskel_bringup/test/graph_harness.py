@@ -59,9 +59,9 @@ def params_file_for_tests() -> str:
     return str(out)
 
 
-def launch_graph(bag: Path, composed: str = 'false') -> LaunchDescription:
-    """The shipped launch file with a bag to play (``composed``: 'true' for one process),
-    and ReadyToTest."""
+def launch_graph(bag: Path, composed: str = 'true') -> LaunchDescription:
+    """The shipped launch file with a bag to play (``composed``: 'false' for one process per
+    node; 'true', the launch file's default, for one process), and ReadyToTest."""
     launch_file = os.path.join(get_package_share_directory('ergoskel_bringup'), 'launch',
                                'ergoskel.launch.py')
     return LaunchDescription([

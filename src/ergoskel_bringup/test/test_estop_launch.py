@@ -1,5 +1,6 @@
 """The e-stop in the live graph: mid-lift, the motor current ramps to zero, stays there, and
-comes back only after a deliberate re-arm with the wearer upright."""
+comes back only after a deliberate re-arm with the wearer upright; in one process (the
+default) and in one process per node."""
 
 import unittest
 
@@ -23,8 +24,9 @@ STOP_AT = 2300  # commands received: mid-lift, near the peak of the command
 
 
 @pytest.mark.launch_test
-def generate_test_description():
-    return launch_graph(bag_path())
+@launch_testing.parametrize('composed', ['true', 'false'])
+def generate_test_description(composed):
+    return launch_graph(bag_path(), composed=composed)
 
 
 class TestEmergencyStop(unittest.TestCase):

@@ -8,10 +8,10 @@ Measures, side by side in this one run:
 
 * ``chain, processes``: a source, five relays and a sink, one process each (the baseline);
 * ``chain, one process``: the same seven nodes on one SingleThreadedExecutor;
-* ``graph, processes``: the ergoskel graph as users launch it, one process per node
-  (``ros2 run``, so each on ergoskel_common's StreamExecutor);
+* ``graph, processes``: the ergoskel graph with one process per node (``ros2 run``, each on
+  ergoskel_common's StreamExecutor; what ``composed:=false`` launches);
 * ``graph, one process``: the same nodes in one process (``ros2 run ergoskel_bringup graph``,
-  what ``composed:=true`` launches), their topics to each other delivered in-process.
+  what the launch file runs by default), their topics to each other delivered in-process.
 
 A source offers samples at 1 kHz (catching up on late ones, so the offered rate holds;
 ``on time`` is the share of samples sent within a period of when they were due), each

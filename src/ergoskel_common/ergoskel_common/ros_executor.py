@@ -8,15 +8,16 @@ nodes that alone fills both cores.
 
 :class:`StreamExecutor` keeps the stock executor for everything and adds a
 fast path: it waits on one wait set of the nodes' subscriptions, timers,
-services and clients, made again only when those change, and takes and
-calls the ready subscriptions made by :func:`ergoskel_common.ros_io.subscribe`
-itself, in the order they were made, then the due timers (the supervisor's
-100 Hz watchdog would otherwise cost a stock pass each tick). When anything
-else is ready (a parameter or re-arm service, a client's response, another
-subscription, a coroutine timer) the stock ``spin_once`` then runs and
-serves it as usual; it also runs at
-least every ``FULL_PASS_S``, for QoS events and guard conditions, so a
-shutdown or Ctrl-C is seen within that time too. The wait set and the take
+services and clients, made again only when those change. It takes and calls
+itself the ready subscriptions whose callback takes the message alone (those
+of :func:`ergoskel_common.ros_io.subscribe`, and others such as each node's
+``/clock`` under sim time, which must tick finely for a 1 kHz graph), in the
+order they were made, then the due plain timers (the supervisor's 100 Hz
+watchdog would otherwise cost a stock pass each tick). When anything else is
+ready (a parameter or re-arm service, a client's response, a callback with
+message info, a coroutine) the stock ``spin_once`` then runs and serves it
+as usual; it also runs at least every ``FULL_PASS_S``, for QoS events and
+guard conditions, so a shutdown or Ctrl-C is seen within that time too. The wait set and the take
 are the calls rclpy's own executor and ``rclpy.wait_for_message`` make.
 
 :meth:`StreamExecutor.compose` is rclcpp's intra-process delivery for nodes
@@ -36,6 +37,7 @@ import time
 from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.subscription import Subscription
 
 STREAM_MARK = '_ergoskel_stream'  # on ros_io.subscribe's subscriptions: their on_messages
 STAMPED_MARK = '_ergoskel_stamped'  # on ros_io.StampedPublisher's publishers: the StampedPublisher
@@ -56,6 +58,17 @@ class _InProcess(CallbackGroup):
 
 
 IN_PROCESS = _InProcess()
+
+
+def _plain(entity) -> bool:
+    """Whether the fast path may call ``entity``'s callback itself: with the message only (or
+    a stream's batch) and not a coroutine. The rest is the stock executor's to await."""
+    if getattr(entity, STREAM_MARK, None) is not None:
+        return True
+    if isinstance(entity, Subscription) and \
+            getattr(entity, '_callback_type', None) is not Subscription.CallbackType.MessageOnly:
+        return False
+    return not inspect.iscoroutinefunction(entity.callback)
 
 
 class StreamExecutor(SingleThreadedExecutor):
@@ -166,7 +179,7 @@ class StreamExecutor(SingleThreadedExecutor):
         for s in subs:
             if s.handle.pointer not in ready:
                 continue
-            if not getattr(s, STREAM_MARK, False):
+            if not _plain(s):
                 others = True
                 continue
             with s.handle:
@@ -177,7 +190,7 @@ class StreamExecutor(SingleThreadedExecutor):
         for t in timers:
             if t.handle.pointer not in ready:
                 continue
-            if inspect.iscoroutinefunction(t.callback):
+            if not _plain(t):
                 others = True
                 continue
             with t.handle:  # what the stock executor does: rcl may flag a cancelled timer

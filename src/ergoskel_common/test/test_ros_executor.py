@@ -33,9 +33,11 @@ def spin_until(executor, done, timeout_s=10.0):
 def test_streams_come_whole_and_in_order_beside_timers_and_services(ros):
     node = rclpy.create_node('under_test')
     peer = rclpy.create_node('peer')
-    batches, plain, ticks = [], [], []
+    batches, plain, with_info, ticks = [], [], [], []
     subscribe(node, Vector3Stamped, '/a', batches.append)
     node.create_subscription(Vector3Stamped, '/b', plain.append, STREAM_QOS)  # not a stream
+    node.create_subscription(Vector3Stamped, '/b', lambda m, info: with_info.append(info),
+                             STREAM_QOS)  # with message info: the stock path
     node.create_timer(0.005, lambda: ticks.append(1))
     node.create_service(Trigger, '/poke', lambda req, res: setattr(res, 'success', True) or res)
     pub_a = peer.create_publisher(Vector3Stamped, '/a', STREAM_QOS)
@@ -50,11 +52,12 @@ def test_streams_come_whole_and_in_order_beside_timers_and_services(ros):
         for k in range(300):  # queued before the node runs: more than one take per wake-up
             pub_a.publish(vector(k, 'f', x=float(k)))
         pub_b.publish(vector(7, 'f'))
-        spin_until(executor, lambda: sum(map(len, batches)) == 300 and plain)
+        spin_until(executor, lambda: sum(map(len, batches)) == 300 and plain and with_info)
         got = [stamp_ns(m) for batch in batches for m in batch]
         assert got == list(range(300))                  # every message once, in order
         assert max(map(len, batches)) > 1               # taken together, not one wake-up each
-        assert stamp_ns(plain[0]) == 7                  # another subscription: the stock path
+        assert stamp_ns(plain[0]) == 7                  # a plain subscription, once
+        assert len(plain) == 1 and 'source_timestamp' in with_info[0]
         future = client.call_async(Trigger.Request())
         spin_until(executor, future.done)
         assert future.result().success

@@ -12,7 +12,8 @@ it: a crash then stops one stage only, but DDS between processes costs more
 CPU than such a machine has at 1 kHz.
 
 With ``bag:=``, the nodes run on the bag's clock (``use_sim_time``) and the
-bag is played with ``--clock`` after ``play_delay`` seconds, so every node
+bag is played with ``--clock`` (a tick every 2 ms of bag time) after
+``play_delay`` seconds, so every node
 has subscribed before the first sample, and the launch ends ``drain_s``
 seconds after the bag has played. With ``record:=``, the graph's outputs are
 recorded to that folder (MCAP).
@@ -36,6 +37,8 @@ OUTPUTS = ('/insole/right/forces', '/insole/right/cop', '/insole/right/load', '/
            '/estimation/required_torque', '/control/spring_torque', '/control/torque_command',
            '/control/current_command', '/safety/motor_command', '/motor/joint_state',
            '/motor/electrical', '/estimation/bcf', '/estimation/bcf_assisted', '/diagnostics')
+INPUTS = ('/insole/right/voltage', '/exo/joint_states')  # what the graph takes from a bag
+CLOCK_STEP_S = 0.002  # of bag time between two /clock ticks of a played bag
 
 
 def _given(name):
@@ -79,10 +82,15 @@ def generate_launch_description():
              '--qos-profile-overrides-path', PathJoinSubstitution([config, 'record_qos.yaml']),
              '--topics', *OUTPUTS],
         output='screen', condition=_given('record'))
+    # The bag clock ticks every CLOCK_STEP_S of bag time, whatever the rate: ros2 bag play's
+    # default 40 Hz ticks 25 ms at 1x, longer than the supervisor's 20 ms watchdog, which
+    # would find the inputs stale at every tick.
+    clock_hz = PythonExpression(['str(max(1.0, float(', LaunchConfiguration('rate'), ') / ',
+                                 str(CLOCK_STEP_S), '))'])
     play = ExecuteProcess(
-        cmd=['ros2', 'bag', 'play', LaunchConfiguration('bag'), '--clock',
+        cmd=['ros2', 'bag', 'play', LaunchConfiguration('bag'), '--clock', clock_hz,
              '--rate', LaunchConfiguration('rate'), '--delay', LaunchConfiguration('play_delay'),
-             '--disable-keyboard-controls',
+             '--disable-keyboard-controls', '--topics', *INPUTS,
              '--qos-profile-overrides-path', PathJoinSubstitution([config, 'play_qos.yaml'])],
         output='screen', condition=_given('bag'))
     # A played bag is a finite job: once it has played, let the graph drain, then stop

@@ -34,30 +34,12 @@ import inspect
 import math
 import time
 
-from rclpy.callback_groups import CallbackGroup
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.subscription import Subscription
 
 STREAM_MARK = '_ergoskel_stream'  # on ros_io.subscribe's subscriptions: their on_messages
 STAMPED_MARK = '_ergoskel_stamped'  # on ros_io.StampedPublisher's publishers: the StampedPublisher
-
-
-class _InProcess(CallbackGroup):
-    """The group of a composed subscription, whose messages come in-process: never executed,
-    so that no executor, stock or stream, takes from its DDS reader."""
-
-    def can_execute(self, entity) -> bool:
-        return False
-
-    def beginning_execution(self, entity) -> bool:
-        return False
-
-    def ending_execution(self, entity) -> None:
-        pass
-
-
-IN_PROCESS = _InProcess()
 
 
 def _plain(entity) -> bool:
@@ -88,13 +70,13 @@ class StreamExecutor(SingleThreadedExecutor):
         """Deliver in this process each stream topic that a node of this executor publishes.
 
         Call it once every node is added. Each ``ros_io.subscribe`` subscription whose
-        topic and type a ``StampedPublisher`` of these nodes has gets a queue that the
-        publisher fills and :meth:`spin_once` hands on, whole, to its callback. Its DDS
-        subscription stays, so the graph looks as it does with one process a node
-        (``ros2 node info``, rqt_graph), but no executor takes from it, so nothing comes
-        twice: another process publishing on such a topic is not heard (two publishers
-        of one stream would be a wiring fault anyway). As in rclcpp, publishers send to
-        DDS only for subscribers beyond these (a recorder, another process).
+        topic and type a ``StampedPublisher`` of these nodes has is replaced by a queue
+        that publisher fills and :meth:`spin_once` hands on, whole, to its callback. Its
+        DDS subscription is destroyed, so that no message comes twice: another process
+        publishing on such a topic is then not heard (two publishers of one stream would
+        be a wiring fault anyway), and ``ros2 node info`` no longer lists it. (Kept but
+        never taken from, such readers stalled Fast DDS for 0.27 s in 3 of 7 runs of
+        the bench.) Publishers still publish to other processes' subscribers.
         Returns the topics composed.
         """
         publishers = {}
@@ -105,17 +87,17 @@ class StreamExecutor(SingleThreadedExecutor):
                     publishers.setdefault((pub.topic_name, pub.msg_type), []).append(stamped)
         composed = set()
         for node in self.get_nodes():
-            for sub in node.subscriptions:
+            for sub in list(node.subscriptions):
                 on_messages = getattr(sub, STREAM_MARK, None)
                 local = publishers.get((sub.topic_name, sub.msg_type))
-                if on_messages is None or not local or sub.callback_group is IN_PROCESS:
+                if on_messages is None or not local:
                     continue
                 queue = []
                 for stamped in local:
                     stamped.local.append(queue)
                 self._local.append((queue, on_messages))
                 composed.add(sub.topic_name)
-                sub.callback_group = IN_PROCESS
+                node.destroy_subscription(sub)
         return sorted(composed)
 
     def _deliver_local(self) -> None:
@@ -135,8 +117,7 @@ class StreamExecutor(SingleThreadedExecutor):
 
     def _refresh(self):
         nodes = self.get_nodes()
-        subs = tuple(s for n in nodes for s in n.subscriptions
-                     if s.callback_group is not IN_PROCESS)
+        subs = tuple(s for n in nodes for s in n.subscriptions)
         timers = tuple(t for n in nodes for t in n.timers)
         services = tuple(s for n in nodes for s in n.services)
         clients = tuple(c for n in nodes for c in n.clients)

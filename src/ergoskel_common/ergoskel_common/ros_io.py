@@ -66,11 +66,11 @@ class StampedPublisher:
     makes 13), and ``publish`` has serialised the message when it returns, so one
     object serves every sample. Fill ``msg``, then :meth:`publish` it with its stamp.
 
-    As rclcpp does with intra-process delivery, a message goes to ``local``, the
-    queues of subscriptions in this process (``StreamExecutor.compose``), as the
-    object itself (``msg`` is then a copy of it to refill, every field as published),
-    and to DDS only when a subscriber beyond those is matched: a VOLATILE sample
-    with none is dropped by DDS anyway, after costing its conversion.
+    As rclcpp does with intra-process delivery, a message goes to DDS only when a
+    subscriber is matched (a VOLATILE sample with none is dropped by DDS anyway,
+    after costing its conversion), and to ``local``, the queues of subscriptions in
+    this process (``StreamExecutor.compose``), as the object itself: ``msg`` is then
+    a copy of it to refill, with every field as published.
     """
 
     def __init__(self, node, msg_type, topic: str, frame: str, qos: QoSProfile = STREAM_QOS):
@@ -84,7 +84,7 @@ class StampedPublisher:
         msg = self.msg
         stamp = msg.header.stamp
         stamp.sec, stamp.nanosec = divmod(t_ns, 1_000_000_000)
-        if self._pub.get_subscription_count() > len(self.local):
+        if self._pub.get_subscription_count():
             self._pub.publish(msg)
         if self.local:
             for queue in self.local:

@@ -85,18 +85,16 @@ def test_composed_nodes_get_each_others_stream_in_process_once_each_as_published
     try:
         assert executor.compose() == ['/made']
         assert executor.compose() == []  # once is all
-        # The graph looks as without composing: the user still subscribes over DDS.
-        spin_until(executor, lambda: out._pub.get_subscription_count() == 2 and
-                   outside.get_subscription_count() == 1 and
-                   {i.node_name for i in maker.get_subscriptions_info_by_topic('/made')} ==
-                   {'user', 'watcher'})
+        assert [s.topic_name for s in user.subscriptions] == ['/outside']  # no second copy
+        spin_until(executor, lambda: out._pub.get_subscription_count() == 1 and
+                   outside.get_subscription_count() == 1)
         for k in range(300):  # one message object, refilled: each must arrive as it was
             out.msg.vector.x = float(k)
             out.publish(k)
         outside.publish(vector(5, 'f'))
         spin_until(executor, lambda: sum(map(len, batches)) >= 300 and len(watched) == 300
                    and heard)
-        for _ in range(20):  # a second copy over DDS would come now
+        for _ in range(20):  # a second copy would come now
             executor.spin_once(timeout_sec=0.01)
         got = [m for batch in batches for m in batch]
         assert [stamp_ns(m) for m in got] == list(range(300))

@@ -5,8 +5,8 @@
 
 Each stage is still its own node, with the names, parameters, topics and QoS
 that ``ros2 run`` gives it alone; only the process is shared, and the topics
-one stage publishes to another are handed over in-process
-(``StreamExecutor.compose``). That spares each sample 14 DDS deliveries
+one stage publishes to another are handed over in-process instead of through
+DDS subscriptions (``StreamExecutor.compose``). That spares each sample 14 DDS deliveries
 between the stages, which cost a receiving process 100-180 us of CPU each
 between processes and 10-25 us within one (bench/live_graph_bench.py); the
 price is that a crash of one stage stops them all.

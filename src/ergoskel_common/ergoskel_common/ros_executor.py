@@ -62,7 +62,9 @@ class StreamExecutor(SingleThreadedExecutor):
         super().__init__(context=context)
         self._key = None
         self._wait_set = None
-        self._entities = ((), (), (), ())
+        self._entities = ((), (), (), ())  # what the wait set holds
+        self._fast = ((), ())   # the subscriptions and timers this fast path calls
+        self._stock = ((), ())  # those the stock pass serves
         self._next_full = 0.0
         self._local = []  # (queue, on_messages) of composed subscriptions, in the order made
 
@@ -100,10 +102,10 @@ class StreamExecutor(SingleThreadedExecutor):
                 node.destroy_subscription(sub)
         return sorted(composed)
 
-    def _deliver_local(self) -> None:
+    def _deliver_local(self) -> bool:
         """Hand each composed queue's messages to its callback, round after round, until
         what they publish to each other has settled: a sample goes through the graph
-        before the next DDS wait."""
+        before the next DDS wait. Whether messages are left after ``LOCAL_ROUNDS``."""
         for _ in range(self.LOCAL_ROUNDS):
             idle = True
             for queue, on_messages in self._local:
@@ -113,7 +115,8 @@ class StreamExecutor(SingleThreadedExecutor):
                     queue.clear()
                     on_messages(batch)
             if idle:
-                return
+                return False
+        return True
 
     def _refresh(self):
         nodes = self.get_nodes()
@@ -124,15 +127,16 @@ class StreamExecutor(SingleThreadedExecutor):
         key = tuple(map(id, subs + timers + services + clients))
         if key != self._key:  # the cache holds the entities, so their ids stay theirs
             self._key, self._entities = key, (subs, timers, services, clients)
+            self._fast = (tuple(filter(_plain, subs)), tuple(filter(_plain, timers)))
+            self._stock = (tuple(e for e in subs if not _plain(e)),
+                           tuple(e for e in timers if not _plain(e)))
             self._wait_set = _rclpy.WaitSet(len(subs), 0, len(timers), len(clients),
                                             len(services), 0, self.context.handle)
         return self._entities
 
     def spin_once(self, timeout_sec: float | None = None) -> None:
-        if self._local:
-            self._deliver_local()
-            if any(queue for queue, _ in self._local):
-                timeout_sec = 0.0  # rounds left: look at DDS without waiting
+        if self._local and self._deliver_local():
+            timeout_sec = 0.0  # rounds left: look at DDS without waiting
         now = time.monotonic()
         if now >= self._next_full:
             self._next_full = now + self.FULL_PASS_S
@@ -155,24 +159,20 @@ class StreamExecutor(SingleThreadedExecutor):
         ws.wait(int(math.ceil(wait_s * 1e9)))
         if not self.context.ok():
             raise ExternalShutdownException()
+        (fast_subs, fast_timers), (stock_subs, stock_timers) = self._fast, self._stock
         ready = ws.get_ready_entities('subscription')
-        others = False
-        for s in subs:
+        others = any(s.handle.pointer in ready for s in stock_subs)
+        for s in fast_subs:
             if s.handle.pointer not in ready:
-                continue
-            if not _plain(s):
-                others = True
                 continue
             with s.handle:
                 taken = s.handle.take_message(s.msg_type, s.raw)
             if taken is not None:
                 s.callback(taken[0])
         ready = ws.get_ready_entities('timer')
-        for t in timers:
+        others = others or any(t.handle.pointer in ready for t in stock_timers)
+        for t in fast_timers:
             if t.handle.pointer not in ready:
-                continue
-            if not _plain(t):
-                others = True
                 continue
             with t.handle:  # what the stock executor does: rcl may flag a cancelled timer
                 due = t.handle.is_timer_ready()

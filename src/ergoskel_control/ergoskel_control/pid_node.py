@@ -47,7 +47,8 @@ class PidNode(Node):
 
     def on_measured(self, msgs):
         for m in msgs:
-            self.act(self.gate.measurement(stamp_ns(m), (stamp_ns(m), m.effort[0])))
+            t = stamp_ns(m)
+            self.act(self.gate.measurement(t, (t, m.effort[0])))
 
     def on_applied(self, msgs):
         for m in msgs:

@@ -144,8 +144,8 @@ def graph_source(seconds: float, bag: Path):
 
     from ergoskel_common import contract as C
     from ergoskel_common.ros_io import STREAM_QOS, cloud, header, joint_state
-    from ergoskel_replay import topics as T
-    from ergoskel_replay.bagio import read_topics
+    from ergoskel_runtime import topics as T
+    from ergoskel_runtime.bagio import read_topics
 
     cols = read_topics(bag, T.REQUIRED_INPUTS)
     v, j = cols[T.INSOLE_VOLTAGE.name], cols[T.JOINT_STATES.name]

@@ -17,9 +17,9 @@ from pathlib import Path
 
 from rosbags.rosbag2 import Reader
 
-from ergoskel_replay.replay import replay
-from ergoskel_replay.synth import LiftSpec, write_trial
-from ergoskel_replay.topics import TYPESTORE
+from ergoskel_runtime.replay import replay
+from ergoskel_trials.synth import LiftSpec, write_trial
+from ergoskel_runtime.topics import TYPESTORE
 
 TRIALS = {'~10 s': LiftSpec(lift_duration_s=1.9, repetitions=1),
           '~100 s': LiftSpec(lift_duration_s=1.2, repetitions=14)}

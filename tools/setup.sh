@@ -7,7 +7,7 @@ venv="${ERGOSKEL_VENV:-.venv}"
 "$venv/bin/python" -m pip install --quiet --upgrade pip
 "$venv/bin/python" -m pip install --quiet -r requirements.txt ${ERGOSKEL_PIP_EXTRA:-}
 pkgs=()
-for p in ergoskel_common ergoskel_sensing ergoskel_estimation ergoskel_control ergoskel_motor_sim ergoskel_replay; do
+for p in ergoskel_common ergoskel_sensing ergoskel_estimation ergoskel_control ergoskel_motor_sim ergoskel_runtime ergoskel_trials ergoskel_lab ergoskel_safety_proof ergoskel_cli; do
   pkgs+=(-e "src/$p")
 done
 "$venv/bin/python" -m pip install --quiet --no-deps "${pkgs[@]}"

@@ -20,7 +20,7 @@
 
   <test_depend>launch_testing</test_depend>
   <test_depend>launch_testing_ros</test_depend>
-  <test_depend>ergoskel_replay</test_depend>
+  <test_depend>ergoskel_runtime</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

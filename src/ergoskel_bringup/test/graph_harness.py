@@ -23,8 +23,8 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter_client import AsyncParameterClient
 
 from ergoskel_common.ros_io import STREAM_QOS, stamp_ns
-from ergoskel_replay import topics as T
-from ergoskel_replay.codec import get_field
+from ergoskel_runtime import topics as T
+from ergoskel_runtime.codec import get_field
 
 # Play rate: the one-process-per-node graph cannot hold 1 kHz (see README, "How fast the
 # live graph is"). 0.1 leaves it room on a loaded 2-core machine with either RMW; a faster

@@ -17,7 +17,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 from graph_harness import PLAY_DELAY_S, RATE, Collector, bag_path, launch_graph  # noqa: E402
 from ergoskel_common import contract as C  # noqa: E402
 from ergoskel_control.safety import SafetyParams  # noqa: E402
-from ergoskel_replay import topics as T  # noqa: E402
+from ergoskel_runtime import topics as T  # noqa: E402
 
 SAMPLES = 7800
 STOP_AT = 2300  # commands received: mid-lift, near the peak of the command

@@ -19,9 +19,9 @@ launch_testing = pytest.importorskip(
     'launch_testing', reason='launch_testing (ROS 2 Jazzy) is not installed here')
 
 from graph_harness import PLAY_DELAY_S, RATE, Collector, bag_path, launch_graph  # noqa: E402
-from ergoskel_replay import topics as T  # noqa: E402
-from ergoskel_replay.bagio import read_topics  # noqa: E402
-from ergoskel_replay.replay import replay  # noqa: E402
+from ergoskel_runtime import topics as T  # noqa: E402
+from ergoskel_runtime.bagio import read_topics  # noqa: E402
+from ergoskel_runtime.replay import replay  # noqa: E402
 
 TOLERANCE = 1e-9
 SAMPLES = 7800

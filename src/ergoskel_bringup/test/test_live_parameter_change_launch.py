@@ -11,8 +11,8 @@ launch_testing = pytest.importorskip(
 
 from graph_harness import PLAY_DELAY_S, RATE, Collector, bag_path, launch_graph  # noqa: E402
 from ergoskel_estimation import required_torque as rt  # noqa: E402
-from ergoskel_replay import topics as T  # noqa: E402
-from ergoskel_replay.bagio import read_topics  # noqa: E402
+from ergoskel_runtime import topics as T  # noqa: E402
+from ergoskel_runtime.bagio import read_topics  # noqa: E402
 
 SAMPLES = 7800
 CHANGE_AFTER = 2000  # commands received; the lift is fully engaged by then

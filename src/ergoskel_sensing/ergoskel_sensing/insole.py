@@ -28,7 +28,7 @@ SENSOR_COUNT = 4
 # Default calibration: 4th-order least-squares fits (ascending powers, N / V^k)
 # of the nominal FlexiForce A201 + inverting amplifier curve of each bundled
 # sensor, V = 5 V * (1 - exp(-F / F0)) with F0 = 667 N / ln 5 scaled by the
-# sensor's gain (0.97, 1.03, 1.00, 0.95). ``ergoskel_replay.synth`` records
+# sensor's gain (0.97, 1.03, 1.00, 0.95). ``ergoskel_trials.synth`` records
 # through that curve; test_insole checks these fits against it.
 _POLY = (
     (1.8274, 67.8620, 27.1549, -9.1208, 2.0291),

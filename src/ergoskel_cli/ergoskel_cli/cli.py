@@ -1,0 +1,250 @@
+"""The ``ergoskel`` command: the graph without ROS, and the tools around it."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from ergoskel_common.params import ParamError
+
+from ergoskel_runtime.bagio import BagError, print_progress
+from ergoskel_runtime.faults import FaultError
+
+
+def _replay(args) -> int:
+    from ergoskel_runtime.faults import FaultSpec
+    from ergoskel_runtime.graph import GraphParams
+    from ergoskel_runtime.replay import replay
+    from ergoskel_runtime.report import human_summary
+
+    params = GraphParams.from_yaml(args.params)
+    faults = [FaultSpec.parse(text) for text in args.fault]
+    summary = replay(args.bag, args.out, params, None if args.quiet else print_progress, faults)
+    if not args.quiet:
+        print('\r', end='', file=sys.stderr)
+    print(human_summary(summary))
+    print(f'wrote {args.out}/: bag/ ({summary["messages_written"]} messages), summary.json, '
+          f'{", ".join(summary["figures"])}')
+    return 0
+
+
+def _synth(args) -> int:
+    from ergoskel_runtime.bagio import atomic_dir
+    from ergoskel_trials.synth import LiftSpec, write_trial
+
+    spec = LiftSpec(posture=args.posture, body_mass_kg=args.body_mass_kg,
+                    height_m=args.height_m, load_kg=args.load_kg,
+                    lift_duration_s=args.lift_duration_s, repetitions=args.repetitions,
+                    rate_hz=args.rate_hz, seed=args.seed)
+    out = Path(args.out)
+    staging = out.parent / f'.{out.name}.synth'
+    with atomic_dir(staging) as tmp:
+        trial = write_trial(tmp / out.name, spec)
+        (tmp / out.name).rename(out)
+    staging.rmdir()  # emptied by the rename: the bag is in place, whole
+    print(f'wrote {out}: {spec.posture}, {spec.load_kg:g} kg, {trial["t_s"].size} samples '
+          f'at {spec.rate_hz:g} Hz')
+    return 0
+
+
+def _c3d2bag(args) -> int:
+    from ergoskel_trials.c3d import convert, load_map
+
+    maps = load_map(args.marker_map) if args.marker_map else {}
+    report = convert(args.c3d, args.out, plate_index=args.plate, **maps)
+    print(f'wrote {args.out}: {report["frames"]} marker frames at {report["point_rate_hz"]:g} Hz, '
+          f'{report["analog_frames"]} analog samples at {report["analog_rate_hz"]:g} Hz, '
+          f'{report["messages_written"]} messages')
+    filled = {m: n for m, n in report['gaps_filled'].items() if n}
+    if filled:
+        print('gaps filled (frames): ' + ', '.join(f'{m} {n}' for m, n in filled.items()))
+    for w in report['warnings']:
+        print(f'warning: {w}')
+    return 0
+
+
+def _library(args) -> int:
+    from ergoskel_trials.synth import write_library
+
+    names = write_library(args.folder)
+    print(f'wrote {len(names)} trials into {args.folder}/: {", ".join(names)}')
+    return 0
+
+
+def _calibrate(args) -> int:
+    from ergoskel_lab.calibrate import calibrate, format_report
+    from ergoskel_runtime.config import params_yaml
+    from ergoskel_runtime.graph import GraphParams
+
+    out = Path(args.out)
+    if out.exists():
+        raise BagError(f'{out}: exists; calibrate writes a new parameter file')
+    params, fit = calibrate(args.sweep, args.weight_shift, args.lifts,
+                            GraphParams.from_yaml(args.params), args.order)
+    print(format_report(fit))
+    made = ('Made by `ergoskel calibrate` from ' + ', '.join(
+        str(b) for b in [args.sweep, args.weight_shift, *args.lifts] if b))
+    tmp = out.with_name(f'.{out.name}.partial')
+    tmp.write_text(params_yaml(params, made))
+    tmp.replace(out)
+    print(f'wrote {out}')
+    return 0
+
+
+def _lift_bags(given) -> list[Path]:
+    """The bags named, or every lift bag in ./bags (those with device angles and markers)."""
+    from ergoskel_trials.synth import LIFT_TRIALS
+
+    return [Path(b) for b in given] or [Path('bags') / n for n in LIFT_TRIALS]
+
+
+def _validate(args) -> int:
+    from ergoskel_runtime.graph import GraphParams
+    from ergoskel_lab.validate import validate
+
+    results = validate(_lift_bags(args.bags), args.out, GraphParams.from_yaml(args.params))
+    for a in results:
+        print(f'{a.name:>5}: bias {a.mean_diff:+.4g} {a.unit}, limits of agreement '
+              f'[{a.loa_low:.4g}, {a.loa_high:.4g}], RMSE {a.rmse:.4g} {a.unit} '
+              f'({a.percent_error:.1f} % of range), Spearman {a.spearman_rho:.3f}')
+    print(f'wrote {args.out}/report.md')
+    return 0
+
+
+def _experiments(args) -> int:
+    from ergoskel_lab.experiments import experiments
+    from ergoskel_runtime.graph import GraphParams
+
+    rows = experiments(_lift_bags(args.bags), args.out, GraphParams.from_yaml(args.params))
+    for r in rows:
+        print(f'{r.bag:<16} {r.assist_percent:5.0f} %  command peak '
+              f'{r.peak_command_torque_nm:5.1f} N.m  RMSE {r.tracking_rmse_nm:.3f} N.m  '
+              f'current {r.peak_current_a:5.2f} A  BCF -{r.peak_bcf_reduction_percent:.1f} %')
+    print(f'wrote {args.out}/experiments.md')
+    return 0
+
+
+def _compare(args) -> int:
+    from ergoskel_runtime.compare import compare, format_table
+
+    diffs = compare(args.recording, args.reference)
+    print(format_table(diffs))
+    bad = [d for d in diffs if d.missing or d.max_abs_diff > args.tolerance]
+    print(f'{"agree" if not bad else "DIFFER"}: tolerance {args.tolerance:g} '
+          f'in the units of each signal')
+    return 1 if bad else 0
+
+
+def _fault_sweep(args) -> int:
+    from ergoskel_safety_proof.fault_sweep import format_table, sweep
+    from ergoskel_runtime.graph import GraphParams
+
+    bags = _lift_bags(args.bags)
+    results = sweep(bags, GraphParams.from_yaml(args.params))
+    print(format_table(results))
+    return 1 if any(r.violations for r in results) else 0
+
+
+def _params(args) -> int:
+    from ergoskel_runtime.config import default_markdown, default_yaml
+
+    print(default_markdown() if args.markdown else default_yaml(), end='')
+    return 0
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog='ergoskel', description=__doc__)
+    sub = ap.add_subparsers(dest='command', required=True)
+
+    p = sub.add_parser('replay', help='run the whole graph over a lift bag, in one process')
+    p.add_argument('bag', help='rosbag2 MCAP bag folder (or its .mcap file)')
+    p.add_argument('--out', required=True, help='output folder; must not exist or be empty')
+    p.add_argument('--params', help='ROS 2 parameter YAML (the file the nodes read)')
+    p.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    p.add_argument('--fault', action='append', default=[], metavar='SPEC',
+                   help='inject a fault, e.g. dropout:joints@2.0+0.3, nan:insole@2+0.01, '
+                        'spike:, saturate:, freeze:, jump:, reorder:, param:pid.kp=10@2, '
+                        'estop@3, rearm@5 (repeatable; see ergoskel_runtime/faults.py)')
+    p.set_defaults(func=_replay)
+
+    p = sub.add_parser('synth', help='generate a lift trial bag from the sagittal lifter model')
+    p.add_argument('out', help='bag folder to create')
+    p.add_argument('--posture', default='stoop',
+                   choices=('stoop', 'semi_squat', 'squat', 'weight_shift'))
+    p.add_argument('--body-mass-kg', type=float, default=78.0)
+    p.add_argument('--height-m', type=float, default=1.75)
+    p.add_argument('--load-kg', type=float, default=10.0)
+    p.add_argument('--lift-duration-s', type=float, default=1.2)
+    p.add_argument('--repetitions', type=int, default=1)
+    p.add_argument('--rate-hz', type=float, default=1000.0)
+    p.add_argument('--seed', type=int, default=0)
+    p.set_defaults(func=_synth)
+
+    p = sub.add_parser('c3d2bag', help='a Vicon C3D (markers, force plate, insole and angle '
+                                       'channels) into a lift bag')
+    p.add_argument('c3d', help='the C3D file (only read)')
+    p.add_argument('out', help='bag folder to create')
+    p.add_argument('--marker-map', help='YAML {markers: {RSHO: label, ...}, analogs: '
+                                        '{voltage0: label, ...}} for other label sets')
+    p.add_argument('--plate', type=int, default=0, help='force platform index (default 0)')
+    p.set_defaults(func=_c3d2bag)
+
+    p = sub.add_parser('library', help='regenerate the bundled trial library bit for bit')
+    p.add_argument('folder', help='where to write the trials (bags/ for the bundled set)')
+    p.set_defaults(func=_library)
+
+    p = sub.add_parser('calibrate', help='fit the insole constants and the HD regression; '
+                                         'write a parameter file')
+    p.add_argument('--sweep', help='sensor-sweep bag: the voltage-to-force polynomials')
+    p.add_argument('--weight-shift', help='weight-shift bag: the force offset and COP weights')
+    p.add_argument('--lifts', nargs='*', default=[], help='lift bags: the HD regression')
+    p.add_argument('--order', type=int, default=4, choices=(3, 4),
+                   help='polynomial order of the sensor curves (default 4)')
+    p.add_argument('--params', help='base parameter file (default: the defaults)')
+    p.add_argument('--out', required=True, help='parameter file to write (must not exist)')
+    p.set_defaults(func=_calibrate)
+
+    p = sub.add_parser('validate', help='insole force, COP and HD against force plate and '
+                                        'motion capture: Bland-Altman, Spearman, RMSE')
+    p.add_argument('bags', nargs='*', help='held-out trial bags (default: the lift bags in '
+                                           './bags)')
+    p.add_argument('--out', required=True, help='report folder; must not exist or be empty')
+    p.add_argument('--params', help='ROS 2 parameter YAML (e.g. from ergoskel calibrate)')
+    p.set_defaults(func=_validate)
+
+    p = sub.add_parser('experiments', help="the seed's experiments: every lift at 25-100 %% "
+                                           'assist, a table and figures')
+    p.add_argument('bags', nargs='*', help='lift bags (default: the lift bags in ./bags)')
+    p.add_argument('--out', required=True, help='report folder; must not exist or be empty')
+    p.add_argument('--params', help='ROS 2 parameter YAML')
+    p.set_defaults(func=_experiments)
+
+    p = sub.add_parser('compare', help='compare a recording of the graph with a replay output bag')
+    p.add_argument('recording', help='bag recorded from the live graph (ros2 bag record)')
+    p.add_argument('reference', help='output bag of ergoskel replay on the same input')
+    p.add_argument('--tolerance', type=float, default=1e-9,
+                   help='largest difference accepted; the graph computes in float64 like the '
+                        'replay, so any difference is an ordering bug (default 1e-9)')
+    p.set_defaults(func=_compare)
+
+    p = sub.add_parser('fault-sweep', help='replay bags with every fault and check every '
+                                           'safety guarantee on every sample')
+    p.add_argument('bags', nargs='*', help='bag folders (default: the lift bags in ./bags)')
+    p.add_argument('--params', help='ROS 2 parameter YAML (the file the nodes read)')
+    p.set_defaults(func=_fault_sweep)
+
+    p = sub.add_parser('params', help='print every parameter with its default, unit and range')
+    p.add_argument('--markdown', action='store_true', help='as Markdown tables, not YAML')
+    p.set_defaults(func=_params)
+
+    args = ap.parse_args(argv)
+    try:
+        return args.func(args)
+    except (BagError, ParamError, FaultError, ValueError) as exc:
+        print(f'\nergoskel: error: {" ".join(str(exc).split())}', file=sys.stderr)  # one line
+        return 2
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,54 @@
+"""The seed's experiments rerun: every posture at 25-100 % assist, one table, its figures."""
+
+import json
+import re
+from pathlib import Path
+
+import pytest
+
+from ergoskel_runtime.bagio import BagError
+from ergoskel_lab.experiments import ASSISTS, experiments
+
+BAGS = Path(__file__).resolve().parents[3] / 'bags'
+
+
+@pytest.fixture(scope='module')
+def ran(tmp_path_factory):
+    out = tmp_path_factory.mktemp('exp') / 'out'
+    return out, experiments([BAGS / 'stoop_10kg', BAGS / 'squat_15kg'], out)
+
+
+def test_one_row_per_bag_and_assist_with_the_command_scaling_with_assist(ran):
+    _, rows = ran
+    assert [(r.bag, r.assist_percent) for r in rows] == [
+        (b, a) for b in ('stoop_10kg', 'squat_15kg') for a in ASSISTS]
+    for bag in ('stoop_10kg', 'squat_15kg'):
+        by = {r.assist_percent: r for r in rows if r.bag == bag}
+        full = by[100.0]
+        for a, r in by.items():
+            # tau* = assist * w(theta) * (tau_1 - tau_2): the setpoint scales exactly.
+            assert r.peak_command_torque_nm == pytest.approx(a / 100 * full.peak_command_torque_nm,
+                                                             rel=1e-9)
+            assert r.peak_required_torque_nm == full.peak_required_torque_nm
+            assert r.trips == 0
+        reductions = [by[a].peak_bcf_reduction_percent for a in ASSISTS]
+        assert reductions == sorted(reductions) and reductions[0] > 0.0   # the spring alone
+    assert max(r.tracking_rmse_nm for r in rows) < 0.2
+
+
+def test_report_json_and_figures_carry_the_same_numbers(ran):
+    out, rows = ran
+    md = (out / 'experiments.md').read_text()
+    for r in rows:
+        assert (f'| {r.bag} | {r.assist_percent:.0f} | {r.peak_required_torque_nm:.1f} | '
+                f'{r.peak_command_torque_nm:.1f} |') in md
+    assert json.loads((out / 'experiments.json').read_text())[3]['peak_current_a'] == \
+        rows[3].peak_current_a
+    linked = re.findall(r'!\[[^]]*\]\(([^)]+)\)', md)
+    assert len(linked) == 2 + 4 and all((out / p).is_file() for p in linked)
+
+
+def test_a_missing_bag_leaves_no_output(tmp_path):
+    with pytest.raises(BagError, match='no such bag'):
+        experiments([BAGS / 'stoop_10kg', tmp_path / 'nope'], tmp_path / 'out')
+    assert not (tmp_path / 'out').exists()

@@ -1,0 +1,110 @@
+"""``ergoskel replay``: a lift bag through the whole graph, outputs written whole or not at all."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+from ergoskel_common.params import ParamError
+
+from . import topics as T
+from .bagio import BagError, Progress, atomic_dir, read_topics, write_bag
+from .graph import GraphParams, output_streams, run
+from .report import diagnostics, figures, summarize
+
+
+def check_inputs(bag: Path, inputs: dict) -> float:
+    """Refuse inputs the graph cannot honestly run on; return the sample period [s]."""
+    for topic in T.REQUIRED_INPUTS:
+        cols = inputs[topic.name]
+        t = cols['stamp_ns']
+        if t.size > 1 and np.any(np.diff(t) <= 0):
+            k = int(np.argmax(np.diff(t) <= 0)) + 1
+            raise BagError(f'{bag}: topic {topic.name}: header stamps do not increase at '
+                           f'message {k}')
+        for sig, values in cols.items():
+            bad = ~np.isfinite(values)
+            if np.any(bad):
+                k = int(np.argmax(bad))
+                raise BagError(f'{bag}: topic {topic.name}: {sig} is not finite at message {k} '
+                               f'(t = {(t[k] - t[0]) * 1e-9:.3f} s)')
+    t = inputs[T.INSOLE_VOLTAGE.name]['stamp_ns']
+    if t.size < 2:
+        raise BagError(f'{bag}: topic {T.INSOLE_VOLTAGE.name} has fewer than 2 samples')
+    return float(np.median(np.diff(t))) * 1e-9
+
+
+def replay(bag: str | Path, out: str | Path, params: GraphParams | None = None,
+           progress: Progress | None = None, faults=()) -> dict:
+    """Run the graph over ``bag`` and write the output bag, summary and figures to ``out``.
+
+    ``faults`` (:class:`ergoskel_runtime.faults.FaultSpec`) are injected into
+    the decoded inputs, which the bag on disk never sees. Returns the summary.
+    Raises :class:`BagError` (or ``ParamError``) with the file and the
+    problem; ``out`` is then left as it was.
+    """
+    return replay_signals(bag, out, params, progress, faults)[0]
+
+
+def at_bag_rate(params: GraphParams, bag: Path, dt_s: float) -> GraphParams:
+    """``params`` at the bag's sample period; a setting that period refuses names the bag."""
+    try:
+        return params.with_sample_period(dt_s)
+    except ParamError as exc:
+        raise ParamError(f'{bag}: at its {1.0 / dt_s:g} Hz sample rate: {exc}') from None
+
+
+PLOTTED = ('stamp_ns', 'body_torque_nm', 'spring_torque_nm', 'command_torque_nm',
+           'joint_torque_nm', 'current_a', 'current_cmd_a', 'safety_state', 'motor_speed_rad_s',
+           'torso_flexion_rad', 'hip_flexion_rad', 'force_n', 'total_force_n', 'cop_m', 'hd_m',
+           'bcf_n', 'bcf_assisted_n')
+
+
+def _plotted(sig: dict) -> dict:
+    """The signals the figures draw (what goes to the figure process)."""
+    return {k: sig[k] for k in PLOTTED}
+
+
+@contextlib.contextmanager
+def _beside():
+    """A one-process pool forked from this one, or this process where fork is not offered."""
+    if 'fork' not in multiprocessing.get_all_start_methods():
+        with ThreadPoolExecutor(max_workers=1) as pool:  # matplotlib Agg is fine off-thread
+            yield pool
+        return
+    with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('fork')) as pool:
+        yield pool
+
+
+def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None = None,
+                   progress: Progress | None = None, faults=(), with_figures: bool = True
+                   ) -> tuple[dict, dict, dict]:
+    """:func:`replay`, returning the summary, every signal, and the bag's clean inputs."""
+    from .faults import inject
+
+    bag, out = Path(bag), Path(out)
+    params = params or GraphParams()
+    inputs = read_topics(bag, T.REQUIRED_INPUTS, progress)
+    params = at_bag_rate(params, bag, check_inputs(bag, inputs))
+    sensed, schedule = inject(inputs, faults, params)
+    sig = run(sensed, params, schedule, plant_joints=inputs[T.JOINT_STATES.name])
+    if sig['stamp_ns'].size == 0:
+        raise BagError(f'{bag}: no insole sample comes after the first joint state')
+    summary = summarize(sig, params)
+    summary['faults_injected'] = [f.text for f in faults]
+    with atomic_dir(out) as tmp, _beside() as pool:
+        # The figures render in a second process while this one writes the bag: on two
+        # cores that hides the figures' second or so.
+        drawn = pool.submit(figures, _plotted(sig), tmp) if with_figures else None
+        summary['messages_written'] = write_bag(tmp / 'bag', sig['stamp_ns'],
+                                                output_streams(sig, params),
+                                                diagnostics(sig), progress)
+        summary['figures'] = [p.name for p in drawn.result()] if drawn else []
+        summary['input_bag'] = str(bag)
+        (tmp / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+    return summary, sig, inputs

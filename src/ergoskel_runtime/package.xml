@@ -1,0 +1,28 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>ergoskel_runtime</name>
+  <version>0.1.0</version>
+  <description>The ergoskel graph in one process: lift bags in, every signal, a summary and figures out; bag reading and writing, the report, replay comparison and fault injection.</description>
+  <maintainer email="dev@ergoskel.org">ergoskel developers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>ergoskel_common</exec_depend>
+  <exec_depend>ergoskel_sensing</exec_depend>
+  <exec_depend>ergoskel_estimation</exec_depend>
+  <exec_depend>ergoskel_control</exec_depend>
+  <exec_depend>ergoskel_motor_sim</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+  <test_depend>ergoskel_trials</test_depend>
+  <test_depend>ergoskel_safety_proof</test_depend>
+  <test_depend>ergoskel_cli</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

@@ -1,0 +1,122 @@
+"""The embedded replay on the bundled stoop bag: the closed loop behaves as the physics says."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from rosbags.rosbag2 import Reader
+
+from ergoskel_estimation import required_torque as rt
+from ergoskel_runtime import topics as T
+from ergoskel_runtime.bagio import read_topics
+from ergoskel_trials.synth import LiftSpec, simulate
+
+
+@pytest.fixture(scope='module')
+def out(stoop_replay):
+    out_dir, summary = stoop_replay
+    sig = read_topics(out_dir / 'bag', T.OUTPUT_TOPICS)
+    return out_dir, summary, sig
+
+
+def test_one_output_message_per_input_sample(out, stoop_bag):
+    out_dir, summary, _ = out
+    with Reader(stoop_bag) as r:
+        n_in = next(c.msgcount for c in r.connections if c.topic == T.INSOLE_VOLTAGE.name)
+    with Reader(out_dir / 'bag') as r:
+        counts = {c.topic: c.msgcount for c in r.connections}
+        types = {c.topic: c.msgtype for c in r.connections}
+    assert counts == {t.name: n_in for t in T.OUTPUT_TOPICS}
+    assert types == {t.name: t.msgtype for t in T.OUTPUT_TOPICS}
+    assert summary['samples'] == n_in and summary['messages_written'] == n_in * len(counts)
+
+
+def test_output_opens_in_an_independent_mcap_reader(out):
+    out_dir, summary, _ = out
+    (mcap_file,) = (out_dir / 'bag').glob('*.mcap')
+    with open(mcap_file, 'rb') as f:
+        s = make_reader(f).get_summary()
+    assert s.statistics.message_count == summary['messages_written']
+    assert {c.topic for c in s.channels.values()} == {t.name for t in T.OUTPUT_TOPICS}
+    assert {sc.encoding for sc in s.schemas.values()} == {'ros2msg'}
+
+
+def test_stamps_are_the_input_samples(out, stoop_bag):
+    _, _, sig = out
+    t_in = read_topics(stoop_bag, [T.INSOLE_VOLTAGE])[T.INSOLE_VOLTAGE.name]['stamp_ns']
+    for topic in T.OUTPUT_TOPICS:
+        np.testing.assert_array_equal(sig[topic.name]['stamp_ns'], t_in)
+
+
+def test_zero_torque_while_upright(out, stoop_bag):
+    _, _, sig = out
+    theta = read_topics(stoop_bag, [T.JOINT_STATES])[T.JOINT_STATES.name]['torso_flexion_rad']
+    cmd = sig[T.TORQUE_COMMAND.name]['command_torque_nm']
+    upright = theta < rt.TorqueParams().engage_start_rad
+    assert upright.sum() > 1000  # the trial starts and ends standing
+    assert np.all(cmd[upright] == 0.0)
+    assert np.all(cmd >= 0.0)
+
+
+def test_current_never_above_limit(out):
+    _, summary, sig = out
+    limit = summary['current_limit_a']
+    assert np.max(np.abs(sig[T.CURRENT_COMMAND.name]['current_cmd_a'])) <= limit
+    assert np.max(np.abs(sig[T.MOTOR_ELECTRICAL.name]['current_a'])) <= limit + 1e-9
+
+
+def test_tracking_within_the_seeds_band(out):
+    # The PI loop crosses over near 94 Hz; a command ramping at <= 150 N.m/s then trails by
+    # ~150 / (Ki N Kt) = 0.27 N.m, plus the rotor inertia the loop must cancel. The seed
+    # reports +-1.25 N.m; this loop should hold that band over the whole trial.
+    _, summary, sig = out
+    err = sig[T.TORQUE_COMMAND.name]['command_torque_nm'] - sig[T.MOTOR_JOINT.name][
+        'joint_torque_nm']
+    assert np.max(np.abs(err)) < 1.25
+    assert np.sqrt(np.mean(err ** 2)) < 0.3
+    assert summary['tracking_max_abs_error_nm'] == pytest.approx(np.max(np.abs(err)))
+
+
+def test_peak_torque_matches_the_lifters_physics(out):
+    # The true trunk angle and hand distance of the trial, through Eq. 2 by hand.
+    _, summary, _ = out
+    truth = simulate(LiftSpec())['true']
+    p = rt.TorqueParams()
+    ubw_ctm = 0.48 * p.body_mass_kg * 0.23 * p.height_m
+    tau_true = 0.5 * 9.81 * (ubw_ctm * np.sin(truth['torso_flexion_rad'])
+                             + p.load_mass_kg * truth['hd_m'])
+    assert np.max(tau_true) == pytest.approx(0.5 * 9.81 * (ubw_ctm * math.sin(math.radians(80))
+                                                          + 10 * 0.431), rel=0.01)
+    # the insole's HD estimate errs by centimetres: the peak within 6 %
+    assert summary['peak_required_torque_nm'] == pytest.approx(np.max(tau_true), rel=0.06)
+    # motor share at 100 % assist: required minus spring, which peaks at k * hip flexion
+    spring_peak = p.spring_k_nm_per_rad * np.max(truth['hip_flexion_rad'])
+    assert summary['peak_spring_torque_nm'] == pytest.approx(spring_peak, rel=0.01)
+
+
+def test_bcf_is_relieved_wherever_the_device_extends(out):
+    _, summary, sig = out
+    bcf0 = sig[T.BCF.name]['bcf_n']
+    bcf1 = sig[T.BCF_ASSISTED.name]['bcf_assisted_n']
+    device = sig[T.SPRING_TORQUE.name]['spring_torque_nm'] + sig[T.MOTOR_JOINT.name][
+        'joint_torque_nm']
+    assert np.all(bcf1[device >= 0] <= bcf0[device >= 0] + 1e-9)
+    # Standing, the motor only cancels its own rotor inertia: a few tenths of a N.m either
+    # way, a few newtons of BCF at most.
+    assert np.max(bcf1 - bcf0) < 5.0
+    assert 30.0 < summary['peak_bcf_reduction_percent'] < 90.0
+    assert summary['peak_bcf_unassisted_n'] == pytest.approx(np.max(bcf0))
+
+
+def test_summary_and_figures_written(out):
+    out_dir, summary, sig = out
+    on_disk = json.loads((out_dir / 'summary.json').read_text())
+    assert on_disk['peak_current_a'] == pytest.approx(
+        np.max(np.abs(sig[T.MOTOR_ELECTRICAL.name]['current_a'])))
+    assert on_disk['samples'] == summary['samples']
+    for name in summary['figures']:
+        assert (out_dir / name).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
+    assert sorted(p.name for p in out_dir.iterdir()) == sorted(
+        ['bag', 'summary.json', *summary['figures']])

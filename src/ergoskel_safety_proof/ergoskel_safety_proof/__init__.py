@@ -1,0 +1,1 @@
+"""The safety proof: faults injected into every lift bag, and the supervisor's guarantees checked on every sample."""

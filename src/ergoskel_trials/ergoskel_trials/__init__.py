@@ -1,0 +1,1 @@
+"""Where lift bags come from: the lift generator and its trial library, and the C3D importer for motion-capture recordings."""

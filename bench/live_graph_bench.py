@@ -365,7 +365,7 @@ def main() -> None:
     args = ap.parse_args()
     if rclpy is None:
         print('live_graph_bench: skipped: rclpy (ROS 2 Jazzy) is not installed here; source '
-              'a Jazzy environment and the built workspace (README, "ROS 2").')
+              'a Jazzy environment and the built workspace (docs/ros2.md).')
         return
     if args.role:
         run_role(args)

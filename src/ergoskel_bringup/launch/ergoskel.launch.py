@@ -6,7 +6,7 @@
 
 By default the seven nodes share one process (``ergoskel_bringup graph``) and
 hand their topics to each other in-process: the layout that holds 1 kHz on a
-2-core machine (README, "How fast the live graph is"). With
+2-core machine (docs/performance.md, "The live graph"). With
 ``composed:=false`` each node runs in its own process, as ``ros2 run`` starts
 it: a crash then stops one stage only, but DDS between processes costs more
 CPU than such a machine has at 1 kHz.

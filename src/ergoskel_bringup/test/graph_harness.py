@@ -26,8 +26,8 @@ from ergoskel_common.ros_io import STREAM_QOS, stamp_ns
 from ergoskel_runtime import topics as T
 from ergoskel_runtime.codec import get_field
 
-# Play rate: the one-process-per-node graph cannot hold 1 kHz (see README, "How fast the
-# live graph is"). 0.1 leaves it room on a loaded 2-core machine with either RMW; a faster
+# Play rate: the one-process-per-node graph cannot hold 1 kHz (docs/performance.md, "The
+# live graph"). 0.1 leaves it room on a loaded 2-core machine with either RMW; a faster
 # machine can run ERGOSKEL_TEST_RATE=0.25.
 RATE = float(os.environ.get('ERGOSKEL_TEST_RATE', '0.1'))
 PLAY_DELAY_S = 6.0

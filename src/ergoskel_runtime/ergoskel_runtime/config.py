@@ -41,7 +41,7 @@ def params_yaml(params: GraphParams, made_by: str) -> str:
 
 
 def default_markdown() -> str:
-    """The parameter contract as Markdown tables, one per node (pasted into README.md)."""
+    """The parameter contract as Markdown tables, one per node (pasted into docs/parameters.md)."""
     out = []
     for node, klass in NODE_PARAMS.items():
         out += [f'**`/{node}`**', '',

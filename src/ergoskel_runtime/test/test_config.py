@@ -40,9 +40,9 @@ def test_bag_rate_sets_the_sample_period():
         GraphParams().with_sample_period(0.005)
 
 
-def test_readme_parameter_tables_are_current():
+def test_documented_parameter_tables_are_current():
     from ergoskel_runtime.config import default_markdown
-    readme = (CONFIG.parents[3] / 'README.md').read_text()
+    readme = (CONFIG.parents[3] / 'docs' / 'parameters.md').read_text()
     begin = readme.index('<!-- params:begin')
     table = readme[readme.index('\n', begin) + 1:readme.index('<!-- params:end -->')]
     assert table == default_markdown(), 'regenerate with: ergoskel params --markdown'

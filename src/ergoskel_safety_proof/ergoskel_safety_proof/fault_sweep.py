@@ -62,7 +62,7 @@ COMBINED = [
 def detection_delay_s(spec: FaultSpec, params: GraphParams) -> float | None:
     """Longest time from the fault's start to a trip, or None for faults not detected."""
     if spec.kind in ('param', 'rearm') or (spec.kind == 'freeze' and spec.target == 'joints'):
-        return None  # a frozen encoder reads like a still joint; see README "Safety"
+        return None  # a frozen encoder reads like a still joint; see docs/safety.md
     if spec.kind == 'dropout' or (spec.kind == 'jump' and spec.span_s > 0):
         return params.safety.stale_timeout_s
     if spec.kind == 'freeze':

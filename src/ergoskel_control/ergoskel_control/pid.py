@@ -58,7 +58,9 @@ class PidParams:
     def check(self) -> str | None:
         if self.antiwindup_tau_s < self.sample_period_s:
             return (f'antiwindup_tau_s ({self.antiwindup_tau_s} s) must be at least one sample '
-                    f'({self.sample_period_s} s), or the integrator overshoots its correction')
+                    f'({self.sample_period_s} s), or the integrator overshoots its correction: '
+                    f'set pid.antiwindup_tau_s to {self.sample_period_s:g} s or more, or run at '
+                    f'{1.0 / self.antiwindup_tau_s:g} Hz or faster')
         return None
 
 

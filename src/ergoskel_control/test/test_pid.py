@@ -51,8 +51,11 @@ def test_windup_recovery():
 
 
 def test_antiwindup_faster_than_a_sample_is_refused():
-    with pytest.raises(ParamError, match='antiwindup_tau_s'):
+    with pytest.raises(ParamError, match='antiwindup_tau_s') as err:
         build(PidParams, {'antiwindup_tau_s': 0.0005})
+    # The refusal says what to set: at 1 kHz a 0.5 ms constant needs 1 ms, or 2 kHz.
+    assert 'set pid.antiwindup_tau_s to 0.001 s or more' in str(err.value)
+    assert 'run at 2000 Hz or faster' in str(err.value)
 
 
 def test_gain_changes_are_bumpless():

@@ -49,18 +49,25 @@ def _synth(args) -> int:
 
 
 def _c3d2bag(args) -> int:
+    from ergoskel_runtime.graph import GraphParams
     from ergoskel_trials.c3d import convert, load_map
 
     maps = load_map(args.marker_map) if args.marker_map else {}
-    report = convert(args.c3d, args.out, plate_index=args.plate, **maps)
-    print(f'wrote {args.out}: {report["frames"]} marker frames at {report["point_rate_hz"]:g} Hz, '
-          f'{report["analog_frames"]} analog samples at {report["analog_rate_hz"]:g} Hz, '
+    report = convert(args.c3d, args.out, plate=args.plate, plate_csv_path=args.plate_csv,
+                     plate_columns=args.plate_columns, plate_length_unit=args.plate_unit,
+                     plate_feet=args.plate_feet, no_plate=args.no_plate, axes=args.axes,
+                     rate_hz=args.rate, params=GraphParams.from_yaml(args.params), **maps)
+    print(f'wrote {args.out}: {report["frames"]} marker frames at {report["point_rate_hz"]:g} Hz '
+          f'-> {report["samples"]} samples at {report["rate_hz"]:g} Hz, '
           f'{report["messages_written"]} messages')
+    print(f'axes: {report["axes"]}')
+    print(f'joint states: {report["joint_states"]}')
+    print(f'insole: {report["insole"]}')
     filled = {m: n for m, n in report['gaps_filled'].items() if n}
     if filled:
         print('gaps filled (frames): ' + ', '.join(f'{m} {n}' for m, n in filled.items()))
     for w in report['warnings']:
-        print(f'warning: {w}')
+        print(f'note: {w}')
     return 0
 
 
@@ -181,13 +188,29 @@ def main(argv=None) -> int:
     p.add_argument('--seed', type=int, default=0)
     p.set_defaults(func=_synth)
 
-    p = sub.add_parser('c3d2bag', help='a Vicon C3D (markers, force plate, insole and angle '
-                                       'channels) into a lift bag')
+    p = sub.add_parser('c3d2bag', help='a motion-capture C3D (markers; plates, insole and angle '
+                                       'channels if any) into a lift bag (docs/c3d-import.md)')
     p.add_argument('c3d', help='the C3D file (only read)')
     p.add_argument('out', help='bag folder to create')
     p.add_argument('--marker-map', help='YAML {markers: {RSHO: label, ...}, analogs: '
-                                        '{voltage0: label, ...}} for other label sets')
-    p.add_argument('--plate', type=int, default=0, help='force platform index (default 0)')
+                                        '{voltage0: label, ...}} for labels the rules miss')
+    p.add_argument('--plate', type=int, help='force platform (C3D) or plate (CSV) index '
+                                             '(default: the most loaded)')
+    p.add_argument('--plate-csv', help='take the force plate from this CSV (time, force, COP '
+                                       'in the C3D lab axes)')
+    p.add_argument('--plate-columns', help='name the CSV columns: time=C,fx=C,fy=C,fz=C,copx=C,'
+                                           'copy=C,copz=C (C a header name or 0-based number)')
+    p.add_argument('--plate-unit', default='m', choices=('m', 'mm'),
+                   help='length unit of the CSV COP (default m)')
+    p.add_argument('--plate-feet', default='auto', choices=('auto', 'right', 'both'),
+                   help='whose load the plate carries (default: found from its COP)')
+    p.add_argument('--no-plate', action='store_true', help='ignore the C3D force platforms')
+    p.add_argument('--axes', help='lab axes pointing anterior and up, e.g. "x,z" or "-y,z" '
+                                  '(default: found from the motion)')
+    p.add_argument('--rate', type=float, default=1000.0,
+                   help='controller rate the bag is resampled to, Hz (default 1000)')
+    p.add_argument('--params', help='the graph\'s parameter YAML: its insole calibration makes '
+                                    'the virtual insole')
     p.set_defaults(func=_c3d2bag)
 
     p = sub.add_parser('library', help='regenerate the bundled trial library bit for bit')

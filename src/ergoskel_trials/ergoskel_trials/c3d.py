@@ -1,50 +1,24 @@
-"""A Vicon C3D trial (markers and analog channels) as a lift bag of the topic contract.
+"""A motion-capture trial (C3D: markers, plates, analog channels) as a lift bag of the contract.
 
-The C3D is read with ezc3d, never by hand, and the bag is written whole or
-not at all; the C3D is only read. What the file must hold:
+docs/c3d-import.md says what is taken, what is derived and how. In short:
 
-* Markers: POINT data in POINT:UNITS ``mm`` (Vicon's), ``cm`` or ``m``,
-  with the lab's axes (X right, Y anterior, Z up, origin on the plate surface
-  under the right ankle; bags/README.md). The eight Plug-in-Gait markers of
-  the contract (``RSHO RASI RPSI RKNE RANK RFIN RTOE RHEE``) are found by
-  label through the marker map (identity by default; a ``Subject:RSHO``
-  labelling needs a map). A frame where a marker is missing (ezc3d gives NaN,
-  or the residual is negative) is a gap: gaps of up to
-  :data:`MAX_GAP_FRAMES` frames are filled by linear interpolation (at the
-  start or end of the trial, by holding the nearest frame), longer ones are
-  an error. Written to ``/mocap/markers/<NAME>`` in metres, one message per
-  point frame.
-* Force plate: the platform ``plate_index`` (0, the first, by default) as
-  ezc3d's force-platform module computes it from FORCE_PLATFORM (TYPE, CORNERS,
-  ORIGIN, CHANNEL, CAL_MATRIX): force in N (FORCE_PLATFORM:UNITS), moment and
-  COP in the POINT units. ezc3d gives the moment about the plate's surface
-  centre; it is moved to the lab origin (``M + c x F``, ``c`` the corners'
-  mean) as the contract wants. A plate that reports the force *on the plate*
-  (Vicon's AMTI convention: vertical force negative under load, told by the
-  sign at the largest load) is negated to the reaction on the foot. Where the
-  plate carries less than ``CopParams().min_force_n`` the COP is undefined and
-  written as NaN. Written to ``/forceplate/wrench`` and ``/forceplate/cop`` at
-  the analog rate.
-* Insole: analog channels ``FFS1``..``FFS4`` (V or mV) by default, to
-  ``/insole/right/voltage`` with each sensor's ``x`` from ``CopParams()``,
-  at the analog rate.
-* Device angles: analog channels ``HIP_FLEXION``, ``TORSO_FLEXION`` (rad or
-  deg) and ``HIP_VELOCITY``, ``TORSO_VELOCITY`` (rad/s or deg/s) by default,
-  to ``/exo/joint_states`` at the analog rate. A missing velocity channel is
-  the angle differentiated (``np.gradient``). An analog channel with empty
-  ANALOG:UNITS is taken to be in SI units.
+* the file is read once (:mod:`.c3d_read`: header checked first, ezc3d
+  bounded in time, a short file refused);
+* markers are found by label, with subject prefixes and stand-ins
+  (:mod:`.labels`); a marker is required only if something written needs it;
+* the lab's vertical and anterior axes are found from the motion
+  (:mod:`.axes`), or given; everything lab-framed is turned into the
+  contract's frame (X right, Y anterior, Z up, origin the lab's);
+* the force plate is a C3D platform, a CSV (:mod:`.plate_csv`) or absent;
+* the device angles are analog channels, or else derived from the markers
+  by the stack's kinematics (Eqs. 5-7) with rates from a Savitzky-Golay
+  differentiator;
+* the insole is analog channels, or else a virtual insole computed from the
+  plate (:mod:`.virtual_insole`);
+* every topic is put on the controller's ticks (:mod:`.resample`).
 
-The analog map names the channel of each contract signal (the signal names of
-``topics.INSOLE_VOLTAGE`` and ``topics.JOINT_STATES``). If the insole or the
-angle channels are not all there, the bag is written without that topic and
-the report says that replay will need it. Labels the maps do not use are
-listed in the report.
-
-Stamps are ``synth.START_TIME_NS`` plus the analog sample index over the analog
-rate, as synth stamps its trials; marker frame ``j`` is stamped with analog
-sample ``j * (analog rate / point rate)``, i.e. at ``j`` over the point rate.
-
-Every problem is a :class:`C3dError` of one line starting with the file at fault.
+Every problem is a :class:`C3dError` of one line starting with the file at
+fault; the bag is written whole or not at all and the inputs only read.
 """
 
 from __future__ import annotations
@@ -52,17 +26,33 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import yaml
+from scipy.signal import savgol_filter
 
-from ergoskel_common.params import read_yaml
-from ergoskel_sensing.cop import CopParams
+from ergoskel_common.params import ParamError, read_yaml
+from ergoskel_estimation import kinematics as K
 
 from ergoskel_runtime import topics as T
 from ergoskel_runtime.bagio import BagError, atomic_dir, write_bag
+from . import axes as A
+from . import labels as L
+from . import plate_csv, resample
+from .c3d_read import C3dReadError, read
 from .synth import START_TIME_NS
+from .virtual_insole import virtual_insole
 
-MAX_GAP_FRAMES = 10  # longest marker gap filled by interpolation, point frames
+MAX_GAP_FRAMES = 10        # longest marker gap filled by interpolation, point frames
+MIN_POINT_RATE_HZ, MAX_POINT_RATE_HZ = 50.0, 2000.0
+RATE_WINDOW_S = 0.1        # Savitzky-Golay window of the derived rates: 5 frames at 50 Hz
+RATE_POLYORDER = 3         # exact for cubic motion over the window
+# Refused as implausible (the axes or the labels are wrong), with the reason:
+MIN_TORSO_FLEXION_DEG = -30.0  # standing leans back a few degrees, never 30
+MAX_FLEXION_DEG = 150.0
+MAX_TRUNK_M = 1.0          # pelvis to shoulder; a 2 m lifter's is ~0.6 m
+MIN_TRUNK_M = 0.15
+CSV_LENGTH_TOLERANCE_S = 0.1
 
-DEFAULT_MARKER_MAP: dict[str, str] = {m: m for m in T.MARKERS}
+DEFAULT_MARKER_MAP: dict[str, str] = {}
 DEFAULT_ANALOG_MAP: dict[str, str] = {
     **{f'voltage{i}': f'FFS{i + 1}' for i in range(T.SENSOR_COUNT)},
     'hip_flexion_rad': 'HIP_FLEXION', 'torso_flexion_rad': 'TORSO_FLEXION',
@@ -73,38 +63,29 @@ _ANGLES = ('hip_flexion_rad', 'torso_flexion_rad')
 _RATES = {'hip_flexion_rad': 'hip_velocity_rad_s', 'torso_flexion_rad': 'torso_velocity_rad_s'}
 _LENGTH_M = {'mm': 1e-3, 'cm': 1e-2, 'm': 1.0}
 _DEG = np.pi / 180.0
-# Accepted ANALOG:UNITS per kind of signal, to SI; '' is taken as SI.
-_ANALOG_UNITS = {
+_ANALOG_UNITS = {  # accepted ANALOG:UNITS per kind of signal, to SI; '' is taken as SI
     'voltage': {'': 1.0, 'v': 1.0, 'mv': 1e-3},
     'angle': {'': 1.0, 'rad': 1.0, 'deg': _DEG},
     'rate': {'': 1.0, 'rad/s': 1.0, 'deg/s': _DEG},
 }
+ANGLE_MARKERS = ('RSHO', 'RASI', 'RPSI', 'RKNE')
+METADATA_KEY = 'ergoskel.provenance'  # custom_data of the bag's metadata.yaml
 
 
 class C3dError(BagError):
     """A C3D trial that cannot become a lift bag; the message starts with the file at fault."""
 
 
-def _one_line(exc: BaseException) -> str:
-    return ' '.join(str(exc).split())
-
-
-def _kind(signal: str) -> str:
-    if signal.startswith('voltage'):
-        return 'voltage'
-    return 'rate' if signal.endswith('_rad_s') else 'angle'
-
-
-def _merged(where: str, section: str, given, defaults: dict) -> dict:
+def _merged(where: str, section: str, given, defaults: dict, known) -> dict:
     """``defaults`` updated with ``given`` (contract name -> C3D label), checked."""
     given = {} if given is None else given
     if not isinstance(given, dict):
         raise C3dError(f'{where}: {section} must map contract names to C3D labels, '
                        f'not {type(given).__name__}')
-    unknown = sorted(str(k) for k in set(given) - set(defaults))
+    unknown = sorted(str(k) for k in set(given) - set(known))
     if unknown:
         raise C3dError(f'{where}: {section}: unknown name(s) {", ".join(unknown)} '
-                       f'(known: {", ".join(defaults)})')
+                       f'(known: {", ".join(known)})')
     bad = sorted(k for k, v in given.items() if not isinstance(v, str) or not v.strip())
     if bad:
         raise C3dError(f'{where}: {section}: the label of {", ".join(bad)} must be a '
@@ -115,8 +96,8 @@ def _merged(where: str, section: str, given, defaults: dict) -> dict:
 def load_map(path) -> dict:
     """A label map YAML ``{markers: {RSHO: 'Subj:RSHO', ...}, analogs: {voltage0: 'FFS1', ...}}``.
 
-    Returns ``{'marker_map': ..., 'analog_map': ...}``, each the defaults updated
-    with the file's entries, ready for ``convert(c3d, out, **load_map(path))``.
+    Returns ``{'marker_map': ..., 'analog_map': ...}`` for ``convert(c3d, out, **load_map(path))``.
+    Markers need a map only where neither the prefix rule nor a stand-in finds them.
     """
     path = Path(path)
     doc = read_yaml(path, 'label map', C3dError)
@@ -127,49 +108,22 @@ def load_map(path) -> dict:
     if unknown:
         raise C3dError(f'{path}: label map: unknown key(s) {", ".join(unknown)} '
                        '(known: markers, analogs)')
-    return {'marker_map': _merged(str(path), 'markers', doc.get('markers'), DEFAULT_MARKER_MAP),
-            'analog_map': _merged(str(path), 'analogs', doc.get('analogs'), DEFAULT_ANALOG_MAP)}
+    return {'marker_map': _merged(str(path), 'markers', doc.get('markers'), DEFAULT_MARKER_MAP,
+                                  T.MARKERS),
+            'analog_map': _merged(str(path), 'analogs', doc.get('analogs'), DEFAULT_ANALOG_MAP,
+                                  DEFAULT_ANALOG_MAP)}
 
 
-def _param(c3d, group: str, name: str, default=None):
-    try:
-        return c3d['parameters'][group][name]['value']
-    except KeyError:
-        return default
-
-
-def _strings(c3d, group: str, name: str, count: int) -> list[str]:
+def _strings(params: dict, group: str, name: str, count: int) -> list[str]:
     """A string parameter continued in NAME2, NAME3, ... (over 255 entries), ``count`` long."""
     out, k = [], 2
-    values = _param(c3d, group, name, [])
+    values = params.get(group, {}).get(name, [])
     while True:
         out.extend(str(v).strip() for v in values)
-        if f'{name}{k}' not in c3d['parameters'].get(group, {}):
+        if f'{name}{k}' not in params.get(group, {}):
             break
-        values, k = _param(c3d, group, f'{name}{k}', []), k + 1
+        values, k = params[group][f'{name}{k}'], k + 1
     return (out + [''] * count)[:count]
-
-
-def _read(path: Path):
-    """The file through ezc3d, with the force platforms extracted."""
-    import ezc3d  # here, so that the rest of ergoskel imports without it
-
-    if not path.exists():
-        raise C3dError(f'{path}: no such file')
-    if not path.is_file():  # ezc3d blocks forever on a folder
-        raise C3dError(f'{path}: not a file')
-    try:
-        return ezc3d.c3d(str(path), extract_forceplat_data=True)
-    except Exception as exc:  # ezc3d raises OSError or RuntimeError; tell which part failed
-        plate_exc = exc
-    try:
-        c3d = ezc3d.c3d(str(path))
-    except Exception as exc:
-        raise C3dError(f'{path}: not a readable C3D file ({_one_line(exc)})') from exc
-    if not int(np.sum(_param(c3d, 'FORCE_PLATFORM', 'USED', [0]))):
-        raise C3dError(f'{path}: no force platform (FORCE_PLATFORM:USED is 0 or absent)')
-    raise C3dError(f'{path}: ezc3d cannot extract the force platforms '
-                   f'({_one_line(plate_exc)})') from plate_exc
 
 
 def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
@@ -178,204 +132,391 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(np.flatnonzero(d == 1).tolist(), (np.flatnonzero(d == -1) - 1).tolist()))
 
 
-def _markers(path: Path, c3d, labels: list, marker_map: dict) -> tuple[dict, dict]:
-    """Markers [m] (n, 3) by contract name, and the gap frames filled per marker."""
-    points = c3d['data']['points']
-    n_pts, n = points.shape[1], points.shape[2]
-    index = {}
-    for k, label in enumerate(labels):
-        index.setdefault(label, k)
-    missing = [m if marker_map[m] == m else f'{m} ({marker_map[m]})'
-               for m in T.MARKERS if marker_map[m] not in index]
+def _gaps(data: dict) -> np.ndarray:
+    """(points, frames) True where a marker is missing: NaN, or a negative residual."""
+    pts = data['points']
+    gap = ~np.all(np.isfinite(pts[:3]), axis=0)
+    res = data['residuals']
+    if res.shape[1:] == gap.shape:
+        gap |= res[0] < 0
+    return gap
+
+
+def _markers(path: Path, data: dict, labels: list, marker_map: dict, required: dict,
+             optional) -> tuple[dict, dict, dict]:
+    """Lab-frame markers [m] (n, 3) by contract name, the labels used, gap frames filled."""
+    units = _strings(data['parameters'], 'POINT', 'UNITS', 1)[0].lower()
+    scale = _LENGTH_M.get(units)
+    gap = _gaps(data)
+    n = gap.shape[1]
+    usable = (lambda k: np.count_nonzero(~gap[k]) >= 2) if n else (lambda k: False)
+    found, used = L.resolve(labels, list(required) + [m for m in optional if m not in required],
+                            usable, marker_map)
+    missing = {m: why for m, why in required.items() if m not in found}
     if missing:
-        raise C3dError(f'{path}: marker label(s) not found: {", ".join(missing)}; the file '
-                       f'has: {", ".join(labels) or "no points"}; map them with --marker-map')
-    units = (_strings(c3d, 'POINT', 'UNITS', 1)[0]).lower()
-    if units not in _LENGTH_M:
+        raise C3dError(L.refusal(str(path), missing, labels))
+    if found and scale is None:
         raise C3dError(f'{path}: POINT:UNITS is {units!r}; expected mm, cm or m')
-    residuals = c3d['data']['meta_points']['residuals']
-    has_residuals = residuals.shape[1:] == (n_pts, n)
     out, filled, long_gaps = {}, {}, []
     frames = np.arange(n)
-    for m in T.MARKERS:
-        k = index[marker_map[m]]
-        xyz = points[:3, k, :].T * _LENGTH_M[units]
-        gap = ~np.all(np.isfinite(xyz), axis=1)
-        if has_residuals:
-            gap |= residuals[0, k, :] < 0
-        if np.all(gap):
-            long_gaps.append(f'{m} in every frame')
-            continue
-        too_long = [f'{m} frames {a}-{b} ({b - a + 1} frames)' for a, b in _runs(gap)
-                    if b - a + 1 > MAX_GAP_FRAMES]
-        long_gaps += too_long
-        if np.any(gap) and not too_long:
-            good = ~gap  # np.interp holds the end values: an edge gap keeps the nearest frame
+    for m, idx in found.items():
+        xyz = np.mean([data['points'][:3, k, :].T for k in idx], axis=0) * scale
+        g = np.any([gap[k] for k in idx], axis=0)
+        too_long = [f'{m} frames {a}-{b}' for a, b in _runs(g) if b - a + 1 > MAX_GAP_FRAMES]
+        if too_long:
+            if m in required:
+                long_gaps += too_long
+            continue    # an optional marker with a long gap is left out, and said so
+        if np.any(g):
+            good = ~g  # np.interp holds the end values: an edge gap keeps the nearest frame
             xyz = np.column_stack([np.interp(frames, frames[good], xyz[good, i])
                                    for i in range(3)])
         out[m] = xyz
-        filled[m] = int(np.count_nonzero(gap))
+        filled[m] = int(np.count_nonzero(g))
     if long_gaps:
         raise C3dError(f'{path}: marker gap(s) longer than {MAX_GAP_FRAMES} frames, not '
-                       f'interpolated: {"; ".join(long_gaps)} (frames counted from 0)')
-    return out, filled
+                       f'interpolated: {"; ".join(long_gaps)[:150]} (frames counted from 0)')
+    return out, {m: used[m] for m in out}, filled
 
 
-def _plate(path: Path, c3d, plate_index: int, n: int) -> tuple[dict, dict, list, dict]:
-    """Wrench and COP signals (SI, lab frame, reaction on the foot), facts, channels used."""
-    plates = c3d['data']['platform']
-    if not plates:
-        raise C3dError(f'{path}: no force platform (FORCE_PLATFORM:USED is 0)')
-    if not 0 <= plate_index < len(plates):
-        raise C3dError(f'{path}: force platform {plate_index + 1} asked for; the file has '
-                       f'{len(plates)}')
-    pf = plates[plate_index]
-    if pf['unit_force'] != 'N':
-        raise C3dError(f'{path}: force platform units are {pf["unit_force"]!r}; expected N')
-    pos = _LENGTH_M.get(pf['unit_position'].lower())
-    if pos is None:
-        raise C3dError(f'{path}: force platform positions in {pf["unit_position"]!r}; '
-                       'expected mm, cm or m')
-    force = pf['force'].T
-    if force.shape[0] != n:
-        raise C3dError(f'{path}: force platform has {force.shape[0]} samples, the analogs {n}')
-    moment = pf['moment'].T * pos                  # N x (POINT unit) -> N.m
-    cop = pf['center_of_pressure'].T * pos
-    centre = pf['corners'].mean(axis=1) * pos      # ezc3d's moment is about this point
-    peak = int(np.nanargmax(np.abs(force[:, 2]))) if np.any(np.isfinite(force[:, 2])) else 0
-    negated = bool(force[peak, 2] < 0)             # the force on the plate, not on the foot
-    if negated:
-        force, moment = -force, -moment
-    moment = moment + np.cross(centre, force)      # about the lab (plate frame) origin
-    unloaded = ~(force[:, 2] >= CopParams().min_force_n)
-    cop[unloaded] = np.nan
-    wrench = {'fx': force[:, 0], 'fy': force[:, 1], 'fz': force[:, 2],
-              'mx': moment[:, 0], 'my': moment[:, 1], 'mz': moment[:, 2]}
-    cop_sig = {a: cop[:, i] for i, a in enumerate('xyz')}
-    channel = np.asarray(_param(c3d, 'FORCE_PLATFORM', 'CHANNEL', []))
-    used = []
-    if channel.ndim == 2 and channel.shape[1] > plate_index:
-        used = [int(i) - 1 for i in channel[:, plate_index] if int(i) > 0]
-    facts = {'plate_index': plate_index, 'plate_force_negated': negated,
-             'cop_undefined_samples': int(np.count_nonzero(unloaded))}
-    return wrench, cop_sig, used, facts
-
-
-def _analogs(path: Path, c3d, labels: list, analog_map: dict, rate_hz: float, warnings: list
-             ) -> tuple[dict, dict, list, list]:
-    """Insole and joint signals (SI; empty if absent), signals differentiated, channels used."""
-    data = c3d['data']['analogs'][0]
-    units = _strings(c3d, 'ANALOG', 'UNITS', data.shape[0])
+def _analogs(path: Path, data: dict, analog_map: dict) -> dict:
+    """The contract signals the analog channels carry, in SI (absent ones left out)."""
+    params = data['parameters']
+    ch = data['analogs'][0] if data['analogs'].ndim == 3 else np.zeros((0, 0))
+    labels = _strings(params, 'ANALOG', 'LABELS', ch.shape[0])
+    units = _strings(params, 'ANALOG', 'UNITS', ch.shape[0])
     index = {}
     for k, label in enumerate(labels):
         index.setdefault(label, k)
-    found, used = {}, []
+        index.setdefault(L.bare(label), k)
+    found = {}
     for signal, label in analog_map.items():
-        if label not in index:
+        k = index.get(label, index.get(L.bare(label)))
+        if k is None:
             continue
-        k = index[label]
-        accepted = _ANALOG_UNITS[_kind(signal)]
-        scale = accepted.get(units[k].lower())
+        kind = 'voltage' if signal.startswith('voltage') else (
+            'rate' if signal.endswith('_rad_s') else 'angle')
+        scale = _ANALOG_UNITS[kind].get(units[k].lower())
         if scale is None:
             raise C3dError(f'{path}: analog channel {label} ({signal}) is in {units[k]!r}; '
-                           f'expected {" or ".join(u for u in accepted if u)}')
-        found[signal] = data[k] * scale
-        used.append(k)
+                           f'expected {" or ".join(u for u in _ANALOG_UNITS[kind] if u)}')
+        found[signal] = ch[k] * scale
+    return found
 
-    def absent(signals):
-        return [f'{analog_map[s]} ({s})' for s in signals if s not in found]
 
-    volts = {}
-    if absent(_VOLTAGES):
-        warnings.append(f'insole channel(s) {", ".join(absent(_VOLTAGES))} not in the file: '
-                        f'{T.INSOLE_VOLTAGE.name} not written, and replay needs it')
-    else:
-        volts = {s: found[s] for s in _VOLTAGES}
-    joints, derived = {}, []
-    if absent(_ANGLES):
-        warnings.append(f'angle channel(s) {", ".join(absent(_ANGLES))} not in the file: '
-                        f'{T.JOINT_STATES.name} not written, and replay needs it')
-    else:
-        for angle, rate in _RATES.items():
-            joints[angle] = found[angle]
-            if rate in found:
-                joints[rate] = found[rate]
-            else:
-                joints[rate] = np.gradient(found[angle], 1.0 / rate_hz)
-                derived.append(rate)
-        if derived:
-            warnings.append(f'velocity channel(s) {", ".join(absent(derived))} not in the '
-                            f'file: differentiated from the angles (np.gradient)')
-    return volts, joints, derived, used
+def _c3d_plate(path: Path, data: dict, plate: int | None) -> dict | None:
+    """A C3D platform: force [N] (on the foot), COP [m], lab frame, at the analog rate."""
+    plates = data['platforms']
+    if isinstance(plates, str):
+        raise C3dError(f'{path}: ezc3d cannot compute its force platforms ({plates}); give '
+                       'the plate as --plate-csv, or --no-plate')
+    if not plates:
+        if plate is not None:
+            raise C3dError(f'{path}: force platform {plate} asked for; the file has none')
+        return None
+    if plate is None:  # the plate that carries the most: the one the lifter stands on
+        plate = int(np.argmax([np.nanmean(np.abs(p['force'][2])) for p in plates]))
+    if not 0 <= plate < len(plates):
+        raise C3dError(f'{path}: force platform {plate} asked for; the file has {len(plates)} '
+                       f'(0-{len(plates) - 1})')
+    pf = plates[plate]
+    pos = _LENGTH_M.get(pf['unit_position'].lower())
+    if pf['unit_force'] != 'N' or pos is None:
+        raise C3dError(f'{path}: force platform {plate} in {pf["unit_force"]!r} and '
+                       f'{pf["unit_position"]!r}; expected N and mm, cm or m')
+    return {'force_n': pf['force'].T.copy(), 'cop_m': pf['center_of_pressure'].T * pos,
+            'rate_hz': data['analog_rate_hz'], 'source': f'C3D force platform {plate}'}
+
+
+def _csv_plate(path, columns, plate, unit) -> dict:
+    try:
+        p = plate_csv.read(path, columns, plate, unit)
+    except plate_csv.PlateCsvError as exc:
+        raise C3dError(str(exc)) from None
+    p['source'] = f'{path} ({p["columns"]})'
+    return p
+
+
+def _rates(angle: np.ndarray, rate_hz: float) -> np.ndarray:
+    """d(angle)/dt [rad/s]: Savitzky-Golay, :data:`RATE_WINDOW_S` window, cubic."""
+    window = max(int(round(RATE_WINDOW_S * rate_hz)) | 1, RATE_POLYORDER + 2)
+    if angle.size < window:
+        raise ValueError(f'{angle.size} frames are fewer than the {window}-frame rate window')
+    return savgol_filter(angle, window, RATE_POLYORDER, deriv=1, delta=1.0 / rate_hz,
+                         mode='interp')
+
+
+def marker_angles(markers: dict) -> dict:
+    """Hip and torso flexion [rad] from contract-frame markers (Eqs. 5-7)."""
+    pelvis = K.pelvis(markers['RASI'], markers['RPSI'])
+    return {'hip_flexion_rad': K.hip_flexion_rad(markers['RSHO'], markers['RKNE'], pelvis),
+            'torso_flexion_rad': K.torso_flexion_rad(markers['RSHO'], pelvis)}
+
+
+def _plausible(path: Path, markers: dict, angles: dict, how_axes: str) -> None:
+    trunk = float(np.median(np.linalg.norm(
+        markers['RSHO'] - K.pelvis(markers['RASI'], markers['RPSI']), axis=1)))
+    if not MIN_TRUNK_M <= trunk <= MAX_TRUNK_M:
+        raise C3dError(f'{path}: implausible: pelvis to shoulder is {trunk:.2f} m (expected '
+                       f'{MIN_TRUNK_M}-{MAX_TRUNK_M} m): wrong POINT:UNITS or labels?')
+    torso = np.degrees(angles['torso_flexion_rad'])
+    hip = np.degrees(angles['hip_flexion_rad'])
+    low, high = float(torso.min()), float(max(torso.max(), hip.max()))
+    if low < MIN_TORSO_FLEXION_DEG or high > MAX_FLEXION_DEG:
+        raise C3dError(f'{path}: implausible: torso flexion {low:.0f} to {torso.max():.0f} deg, '
+                       f'hip up to {hip.max():.0f} deg with axes {how_axes}; give --axes')
+
+
+def _foot_share(markers_c: dict, cop_c: np.ndarray, feet: str) -> tuple[float, str]:
+    """The right foot's share of the plate load: 1, or 0.5 with both feet on the plate."""
+    if feet == 'right':
+        return 1.0, 'right foot alone on the plate (--plate-feet right)'
+    if feet == 'both':
+        return 0.5, 'both feet on the plate: half to the right foot (--plate-feet both)'
+    loaded = np.isfinite(cop_c[:, 0])
+    if 'RHEE' not in markers_c or not np.any(loaded):
+        return 1.0, 'right foot alone on the plate (assumed)'
+    right_x = float(np.median(markers_c['RHEE'][:, 0]))
+    cop_x = float(np.median(cop_c[loaded, 0]))
+    # Both feet: the COP lies between them, nearer the midline than the right heel; the left
+    # heel is as far left of the midline as the right is right (feet hip-width apart).
+    half_width = 0.5 * abs(right_x - float(np.median(markers_c['LHEE'][:, 0]))) \
+        if 'LHEE' in markers_c else 0.1
+    if abs(cop_x - right_x) > 0.5 * half_width:
+        return 0.5, (f'both feet on the plate (its COP {abs(cop_x - right_x) * 1e3:.0f} mm '
+                     'from the right heel, towards the midline): half to the right foot')
+    return 1.0, 'right foot alone on the plate (its COP is under the right heel line)'
+
+
+def _check_rate(path: Path, rate_hz: float, params) -> None:
+    if not 50.0 <= rate_hz <= 10000.0:
+        raise C3dError(f'{path}: --rate {rate_hz:g} Hz; give 50-10000 Hz (the controller '
+                       'runs at 1000)')
+    try:
+        params.with_sample_period(1.0 / rate_hz)
+    except ParamError as exc:
+        raise C3dError(f'{path}: at --rate {rate_hz:g} Hz: {" ".join(str(exc).split())}'
+                       ) from None
 
 
 def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict | None = None,
-            plate_index: int = 0) -> dict:
+            plate: int | None = None, plate_csv_path=None, plate_columns: str | None = None,
+            plate_length_unit: str = 'm', plate_feet: str = 'auto', no_plate: bool = False,
+            axes: str | None = None, rate_hz: float = 1000.0, params=None) -> dict:
     """Write the C3D trial ``c3d_path`` as the lift bag ``out_bag``; returns the report.
 
-    ``marker_map`` (contract marker -> C3D point label) and ``analog_map``
-    (contract signal -> C3D analog label) update the defaults. ``out_bag`` must
-    not exist or be an empty folder; it is created whole or not at all.
+    ``marker_map`` (contract marker -> C3D label) and ``analog_map`` (contract
+    signal -> C3D analog label) name labels the rules do not find. ``plate``
+    picks a platform (default: the most loaded), ``plate_csv_path`` takes the
+    plate from a CSV instead (:mod:`.plate_csv`), ``no_plate`` goes without.
+    ``axes`` ('x,z': the lab's anterior and up) overrides the found axes.
+    ``params`` (GraphParams) is the graph the bag is for: its insole and COP
+    calibration make the virtual insole, its rate limits check ``rate_hz``.
+    ``out_bag`` must not exist or be an empty folder.
     """
+    from ergoskel_runtime.graph import GraphParams
+
     path, out = Path(c3d_path), Path(out_bag)
-    marker_map = _merged(str(path), 'marker map', marker_map, DEFAULT_MARKER_MAP)
-    analog_map = _merged(str(path), 'analog map', analog_map, DEFAULT_ANALOG_MAP)
+    params = params or GraphParams()
+    marker_map = _merged(str(path), 'marker map', marker_map, DEFAULT_MARKER_MAP, T.MARKERS)
+    analog_map = _merged(str(path), 'analog map', analog_map, DEFAULT_ANALOG_MAP,
+                         DEFAULT_ANALOG_MAP)
+    if plate_feet not in ('auto', 'right', 'both'):
+        raise C3dError(f'{path}: --plate-feet {plate_feet!r}; give auto, right or both')
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise C3dError(f'{out}: output folder exists and is not empty')
-    c3d = _read(path)
-    point_rate = float(c3d['header']['points']['frame_rate'])
-    analog_rate = float(c3d['header']['analogs']['frame_rate'])
-    point_labels = _strings(c3d, 'POINT', 'LABELS', c3d['data']['points'].shape[1])
-    analog_labels = _strings(c3d, 'ANALOG', 'LABELS', c3d['data']['analogs'].shape[1])
-    markers, filled = _markers(path, c3d, point_labels, marker_map)
-    n_p = next(iter(markers.values())).shape[0]
-    n_a = c3d['data']['analogs'].shape[2]
-    if n_p < 2 or n_a < n_p or n_a % n_p or point_rate <= 0:
-        raise C3dError(f'{path}: {n_p} point frames at {point_rate:g} Hz and {n_a} analog '
-                       'samples: need at least 2 frames and a whole number of analog samples '
-                       'per frame')
-    per_frame = n_a // n_p
-    warnings: list[str] = []
-    wrench, cop, plate_channels, plate = _plate(path, c3d, plate_index, n_a)
-    volts, joints, derived, analog_used = _analogs(path, c3d, analog_labels, analog_map,
-                                                   analog_rate, warnings)
-    if plate['cop_undefined_samples']:
-        warnings.append(f'{plate["cop_undefined_samples"]} samples with the plate under '
-                        f'{CopParams().min_force_n:g} N: COP undefined, written as NaN')
+    _check_rate(path, rate_hz, params)
+    try:
+        axes_given = A.parse(axes) if axes else None
+        columns = plate_csv.parse_columns(plate_columns)
+    except ValueError as exc:
+        raise C3dError(f'{path}: {exc}') from None
+    try:
+        data = read(path, platforms=plate_csv_path is None and not no_plate)
+    except C3dReadError as exc:
+        raise C3dError(str(exc)) from None
 
-    stamps = START_TIME_NS + np.round(np.arange(n_a) / analog_rate * 1e9).astype(np.int64)
-    mask = None if per_frame == 1 else np.arange(n_a) % per_frame == 0
-    streams = [(T.MARKER_TOPICS[m], {a: np.repeat(xyz[:, i], per_frame)
-                                     for i, a in enumerate('xyz')}, mask)
-               for m, xyz in markers.items()]
-    streams += [(T.FORCEPLATE_WRENCH, wrench, None), (T.FORCEPLATE_COP, cop, None)]
-    if volts:
-        sx = CopParams().sensor_x_m
-        volts.update({f'x{i}': np.full(n_a, sx[i]) for i in range(T.SENSOR_COUNT)})
-        streams.append((T.INSOLE_VOLTAGE, volts, None))
-    if joints:
-        streams.append((T.JOINT_STATES, joints, None))
+    point_rate = data['point_rate_hz']
+    n_p = data['points'].shape[2]
+    if not MIN_POINT_RATE_HZ <= point_rate <= MAX_POINT_RATE_HZ:
+        raise C3dError(f'{path}: markers at {point_rate:g} Hz; accepted '
+                       f'{MIN_POINT_RATE_HZ:g}-{MAX_POINT_RATE_HZ:g} Hz')
+    analogs = _analogs(path, data, analog_map)
+    analog_rate = data['analog_rate_hz']
+    has_angles = all(a in analogs for a in _ANGLES)
+    has_insole = all(v in analogs for v in _VOLTAGES)
+    if (has_angles or has_insole) and analog_rate <= 0:
+        raise C3dError(f'{path}: analog channels at {analog_rate:g} Hz')
+    plate_lab = None
+    if plate_csv_path is not None:
+        plate_lab = _csv_plate(plate_csv_path, columns, plate, plate_length_unit)
+    elif not no_plate:
+        plate_lab = _c3d_plate(path, data, plate)
+
+    required = {}
+    if not has_angles:
+        required.update({m: 'the device angles' for m in ANGLE_MARKERS})
+    if not has_insole and plate_lab is not None:
+        required.update({m: 'the virtual insole' for m in ('RHEE', 'RASI', 'RPSI')
+                         if m not in required})
+    if not has_insole and plate_lab is None:
+        raise C3dError(f'{path}: no insole channels ({", ".join(analog_map[v] for v in _VOLTAGES)})'
+                       ' and no force plate to make a virtual insole from; give --plate-csv')
+    point_labels = _strings(data['parameters'], 'POINT', 'LABELS', data['points'].shape[1])
+    markers_lab, used, filled = _markers(path, data, point_labels, marker_map, required,
+                                         T.MARKERS + ('LHEE',))
+    if n_p < 2 and markers_lab:
+        raise C3dError(f'{path}: {n_p} marker frame(s); a trial needs at least 2')
+    notes, absent = [], []
+
+    # Axes: everything lab-framed is turned into the contract's frame.
+    R, how_axes = np.eye(3), 'none needed'
+    if markers_lab or plate_lab is not None:
+        try:
+            if axes_given is not None:
+                R, how_axes = A.rotation(*axes_given), f'given (--axes {axes})'
+            elif not {'RASI', 'RPSI'} <= set(markers_lab):
+                raise A.AxesError('no pelvis markers to find them from; give --axes')
+            else:
+                R, how_axes = A.find(markers_lab, None if plate_lab is None else
+                                     plate_lab['force_n'])
+        except A.AxesError as exc:
+            if required:
+                raise C3dError(f'{path}: {exc}') from None
+            # Nothing the graph needs is lab-framed: leave the markers and plate out.
+            notes.append(f'markers and plate not written: {exc}')
+            markers_lab, plate_lab = {}, None
+    markers = {m: xyz @ R.T for m, xyz in markers_lab.items()}
+    heels = {m: markers.pop(m) for m in list(markers) if m not in T.MARKERS}  # LHEE: feet only
+
+    # Device angles, at the point rate: channels, or the markers' kinematics.
+    joints_src, joint_rate, derived = {}, point_rate, []
+    try:
+        if has_angles:
+            joints_src, joint_rate = {a: analogs[a] for a in _ANGLES}, analog_rate
+            for a, r in _RATES.items():
+                if r in analogs:
+                    joints_src[r] = analogs[r]
+                else:
+                    joints_src[r] = _rates(analogs[a], analog_rate)
+                    derived.append(r)
+        else:
+            angles = marker_angles(markers)
+            _plausible(path, markers, angles, how_axes)
+            joints_src = {**angles, **{_RATES[a]: _rates(v, point_rate) for a, v in
+                                       angles.items()}}
+            derived = list(T.JOINT_STATES.fields)
+    except ValueError as exc:
+        raise C3dError(f'{path}: cannot derive the device angles: {exc}') from None
+
+    # The common time span, on the controller's ticks.
+    spans = []
+    if markers:
+        spans.append((n_p - 1) / point_rate)
+    if analogs:
+        spans.append((next(iter(analogs.values())).size - 1) / analog_rate)
+    if plate_lab is not None:
+        n_plate = plate_lab['force_n'].shape[0]
+        spans.append((n_plate - 1) / plate_lab['rate_hz'])
+        if plate_csv_path is not None and markers and abs(spans[-1] - spans[0]) > \
+                CSV_LENGTH_TOLERANCE_S:
+            raise C3dError(f'{plate_csv_path}: spans {spans[-1]:.2f} s, the markers of {path} '
+                           f'{spans[0]:.2f} s: not the same trial?')
+    duration = min(spans)
+    t = resample.ticks_s(duration, rate_hz)
+    streams = []
+    for m, xyz in markers.items():
+        xyz_t = resample.smooth(xyz, point_rate, t, rate_hz)
+        streams.append((T.MARKER_TOPICS[m], {a: xyz_t[:, i] for i, a in enumerate('xyz')}))
+    joint_fn = resample.smooth if not has_angles else resample.analog
+    joints = {k: joint_fn(v, joint_rate, t, rate_hz) for k, v in joints_src.items()}
+
+    facts = {}
+    if plate_lab is not None:
+        force = resample.analog(plate_lab['force_n'] @ R.T, plate_lab['rate_hz'], t, rate_hz)
+        cop = resample.analog(plate_lab['cop_m'] @ R.T, plate_lab['rate_hz'], t, rate_hz)
+        peak = int(np.nanargmax(np.abs(force[:, 2])))
+        negated = bool(force[peak, 2] < 0)      # the force on the plate, not on the foot
+        if negated:
+            force = -force
+        unloaded = ~(force[:, 2] >= params.cop.min_force_n)
+        cop[unloaded] = np.nan
+        moment = np.cross(np.nan_to_num(cop), force)  # a flat foot: no free moment
+        streams.append((T.FORCEPLATE_WRENCH, {
+            **{f'f{a}': force[:, i] for i, a in enumerate('xyz')},
+            **{f'm{a}': moment[:, i] for i, a in enumerate('xyz')}}))
+        streams.append((T.FORCEPLATE_COP, {a: cop[:, i] for i, a in enumerate('xyz')}))
+        facts.update({'plate': plate_lab['source'], 'plate_force_negated': negated,
+                      'cop_undefined_samples': int(np.count_nonzero(unloaded))})
+        if np.any(unloaded):
+            notes.append(f'{int(np.count_nonzero(unloaded))} samples with the plate under '
+                         f'{params.cop.min_force_n:g} N: COP undefined, written as NaN')
+
+    sx = params.cop.sensor_x_m
+    xs = {f'x{i}': np.full(t.size, sx[i]) for i in range(T.SENSOR_COUNT)}
+    insole_how = 'channels'
+    if has_insole:
+        volts = {v: resample.analog(analogs[v], analog_rate, t, rate_hz) for v in _VOLTAGES}
+    else:
+        share, feet_how = _foot_share(
+            {m: resample.smooth(v, point_rate, t, rate_hz) for m, v in
+             {**heels, 'RHEE': markers['RHEE']}.items()}, cop, plate_feet)
+        heel_y = resample.smooth(markers['RHEE'][:, 1], point_rate, t, rate_hz)
+        sole_cop = cop[:, 1] - heel_y          # the sole's X along the anterior axis, as validate
+        v, vfacts = virtual_insole(share * force[:, 2], sole_cop, params.insole, params.cop)
+        volts = {f'voltage{i}': v[:, i] for i in range(T.SENSOR_COUNT)}
+        insole_how = f'virtual, from the force plate ({feet_how})'
+        facts.update({'virtual_insole': vfacts, 'plate_feet': feet_how})
+        if vfacts['saturated_samples']:
+            notes.append(f'virtual insole saturates in {vfacts["saturated_samples"]} samples')
+        if vfacts['cop_held_samples']:
+            notes.append(f'virtual insole: plate COP beyond the sensors in '
+                         f'{vfacts["cop_held_samples"]} samples (held at the end sensor)')
+    streams.append((T.INSOLE_VOLTAGE, {**volts, **xs}))
+    streams.append((T.JOINT_STATES, joints))
+
+    absent = [m for m in T.MARKERS if m not in markers]
+    if absent:
+        notes.insert(0, f'optional, absent: marker(s) {" ".join(absent)}'
+                        + ('' if plate_lab is not None else '; force plate'))
+    elif plate_lab is None:
+        notes.insert(0, 'optional, absent: force plate')
+    if derived and has_angles:
+        notes.append(f'velocity channel(s) absent: {", ".join(derived)} differentiated '
+                     f'(Savitzky-Golay, {RATE_WINDOW_S:g} s)')
+    joints_how = 'channels' if has_angles else (
+        f'derived from markers {", ".join(f"{m}={used[m]}" for m in ANGLE_MARKERS)} '
+        f'(Eqs. 5-7; rates Savitzky-Golay {RATE_WINDOW_S:g} s)')
+    provenance = {'source': str(path), 'insole': insole_how, 'joint_states': joints_how,
+                  'axes': how_axes, 'rate_hz': f'{rate_hz:g}'}
+
+    stamps = START_TIME_NS + np.round(t * 1e9).astype(np.int64)
     with atomic_dir(out) as tmp:
         # rosbags creates the bag folder itself: write it inside, then lift its files out.
         inner = tmp / out.name
-        count = write_bag(inner, stamps, streams)
+        count = write_bag(inner, stamps, [(topic, sig, None) for topic, sig in streams])
+        _stamp_provenance(inner / 'metadata.yaml', provenance)
         for f in inner.iterdir():
             f.rename(tmp / f.name)
         inner.rmdir()
 
-    used_points = set(marker_map.values())
-    used_analogs = set(analog_used) | set(plate_channels)
     return {
         'c3d': str(path), 'bag': str(out),
-        'frames': n_p, 'analog_frames': n_a,
-        'point_rate_hz': point_rate, 'analog_rate_hz': analog_rate,
-        'markers_written': list(markers), 'gaps_filled': filled,
-        'ignored_labels': {
-            'points': [lb for lb in point_labels if lb not in used_points],
-            'analogs': [lb for k, lb in enumerate(analog_labels) if k not in used_analogs]},
-        'topics_written': [t.name for t, _, _ in streams],
-        'differentiated': derived,
-        **plate,
+        'frames': n_p, 'point_rate_hz': point_rate, 'analog_rate_hz': analog_rate,
+        'rate_hz': rate_hz, 'samples': int(t.size),
+        'markers_written': list(markers), 'labels_used': used, 'gaps_filled': filled,
+        'axes': how_axes, 'insole': insole_how, 'joint_states': joints_how,
+        'topics_written': [topic.name for topic, _ in streams],
+        'differentiated': derived, **facts,
         'messages_written': count,
-        'warnings': warnings,
+        'warnings': notes,
     }
+
+
+def _stamp_provenance(metadata: Path, provenance: dict) -> None:
+    """Say in the bag's metadata.yaml (custom_data) where each input came from."""
+    doc = yaml.safe_load(metadata.read_text())
+    info = doc['rosbag2_bagfile_information']
+    info['custom_data'] = {**(info.get('custom_data') or {}),
+                           METADATA_KEY: '; '.join(f'{k}: {v}' for k, v in provenance.items())}
+    metadata.write_text(yaml.safe_dump(doc, sort_keys=False))

@@ -9,7 +9,6 @@ from pathlib import Path
 from ergoskel_common.params import ParamError
 
 from ergoskel_runtime.bagio import BagError, print_progress
-from ergoskel_runtime.faults import FaultError
 
 
 def _replay(args) -> int:
@@ -49,14 +48,17 @@ def _synth(args) -> int:
 
 
 def _c3d2bag(args) -> int:
-    from ergoskel_runtime.graph import GraphParams
     from ergoskel_trials.c3d import convert, load_map
 
     maps = load_map(args.marker_map) if args.marker_map else {}
+    params = None  # the defaults, loaded only once the C3D is found worth converting
+    if args.params:
+        from ergoskel_runtime.graph import GraphParams
+        params = GraphParams.from_yaml(args.params)
     report = convert(args.c3d, args.out, plate=args.plate, plate_csv_path=args.plate_csv,
                      plate_columns=args.plate_columns, plate_length_unit=args.plate_unit,
                      plate_feet=args.plate_feet, no_plate=args.no_plate, axes=args.axes,
-                     rate_hz=args.rate, params=GraphParams.from_yaml(args.params), **maps)
+                     rate_hz=args.rate, params=params, **maps)
     print(f'wrote {args.out}: {report["frames"]} marker frames at {report["point_rate_hz"]:g} Hz '
           f'-> {report["samples"]} samples at {report["rate_hz"]:g} Hz, '
           f'{report["messages_written"]} messages')
@@ -264,7 +266,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         return args.func(args)
-    except (BagError, ParamError, FaultError, ValueError) as exc:
+    except (BagError, ParamError, ValueError) as exc:  # FaultError is a ValueError
         print(f'\nergoskel: error: {" ".join(str(exc).split())}', file=sys.stderr)  # one line
         return 2
 

@@ -9,6 +9,7 @@ from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from ergoskel_common.params import ParamError
 
@@ -59,6 +60,19 @@ def at_bag_rate(params: GraphParams, bag: Path, dt_s: float) -> GraphParams:
         raise ParamError(f'{bag}: at its {1.0 / dt_s:g} Hz sample rate: {exc}') from None
 
 
+PROVENANCE_KEY = 'ergoskel.provenance'  # written by ergoskel_trials.c3d: insole virtual or not
+
+
+def input_provenance(bag: Path) -> str | None:
+    """Where the bag's inputs came from, as its maker noted in metadata.yaml (custom_data)."""
+    folder = bag.parent if bag.is_file() else bag
+    try:
+        doc = yaml.safe_load((folder / 'metadata.yaml').read_text())
+        return (doc['rosbag2_bagfile_information'].get('custom_data') or {}).get(PROVENANCE_KEY)
+    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError):
+        return None
+
+
 PLOTTED = ('stamp_ns', 'body_torque_nm', 'spring_torque_nm', 'command_torque_nm',
            'joint_torque_nm', 'current_a', 'current_cmd_a', 'safety_state', 'motor_speed_rad_s',
            'torso_flexion_rad', 'hip_flexion_rad', 'force_n', 'total_force_n', 'cop_m', 'hd_m',
@@ -97,6 +111,7 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         raise BagError(f'{bag}: no insole sample comes after the first joint state')
     summary = summarize(sig, params)
     summary['faults_injected'] = [f.text for f in faults]
+    summary['input_provenance'] = input_provenance(bag)
     with atomic_dir(out) as tmp, _beside() as pool:
         # The figures render in a second process while this one writes the bag: on two
         # cores that hides the figures' second or so.

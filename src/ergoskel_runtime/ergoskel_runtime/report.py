@@ -89,7 +89,7 @@ def human_summary(summary: dict) -> str:
         f"with the device ({s['peak_bcf_reduction_percent']:.1f} % less; "
         f"{s['mean_bcf_reduction_percent']:.1f} % less on average)",
         _safety_line(s['safety']),
-    ])
+    ] + ([f"input   {s['input_provenance']}"] if s.get('input_provenance') else []))
 
 
 def _safety_line(s: dict) -> str:

@@ -10,9 +10,10 @@ found from the recording and never assumed:
   :data:`MAX_TILT_DEG`; a plate's vertical force must lie along the same axis.
 * anterior: the horizontal direction the trunk flexes towards (where the
   shoulder moves, relative to the pelvis, from the most upright frame to the
-  most flexed one), or, in a trial
-  without a lift, where the hands reach, or where the toes point from the
-  heels. Every cue the trial shows must agree within :data:`MAX_DISAGREE_DEG`.
+  most flexed one); in a trial without a lift, where the toes point from the
+  heels, or else where the hands reach. The cues the trial shows must agree
+  within :data:`MAX_DISAGREE_DEG` (the hands are checked only against a
+  flexing trunk: out of a lift they may reach anywhere).
   A heading within :data:`SNAP_DEG` of a lab axis is taken as that axis;
   otherwise the subject faced the lab at an angle and the heading is used as
   found.
@@ -130,14 +131,16 @@ def _anterior(m: dict, up: np.ndarray) -> tuple[np.ndarray, str]:
             d = horiz(trunk[np.nanargmin(height)] - trunk[np.nanargmax(height)])
             if np.linalg.norm(d) >= MIN_LEAN_M:
                 cues.append(('the trunk flexes', d))
-    if 'RFIN' in m:
-        d, size = _deepest(horiz(m['RFIN'] - pelvis))
-        if size >= MIN_REACH_M:
-            cues.append(('the hands reach', d))
     if 'RTOE' in m and 'RHEE' in m:
         d = _median(horiz(m['RTOE'] - m['RHEE']))
         if np.linalg.norm(d) >= MIN_FOOT_M:
             cues.append(('the toes point', d))
+    # The hands reach forward in a lift; out of one (a T-pose, gait) they may go anywhere, so
+    # they decide only alone and are checked only against a trunk that flexes.
+    if 'RFIN' in m and (not cues or cues[0][0] == 'the trunk flexes'):
+        d, size = _deepest(horiz(m['RFIN'] - pelvis))
+        if size >= MIN_REACH_M:
+            cues.append(('the hands reach', d))
     if not cues:
         raise AxesError('no anterior axis: the trial shows no trunk flexion, reach or foot '
                         'direction; give --axes')

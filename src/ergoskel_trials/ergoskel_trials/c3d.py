@@ -23,11 +23,11 @@ fault; the bag is written whole or not at all and the inputs only read.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 
 import numpy as np
 import yaml
-from scipy.signal import savgol_filter
 
 from ergoskel_common.params import ParamError, read_yaml
 from ergoskel_estimation import kinematics as K
@@ -36,7 +36,7 @@ from ergoskel_runtime import topics as T
 from ergoskel_runtime.bagio import BagError, atomic_dir, write_bag
 from . import axes as A
 from . import labels as L
-from . import plate_csv, resample
+from . import plate_csv
 from .c3d_read import C3dReadError, read
 from .synth import START_TIME_NS
 from .virtual_insole import virtual_insole
@@ -62,6 +62,15 @@ _VOLTAGES = tuple(f'voltage{i}' for i in range(T.SENSOR_COUNT))
 _ANGLES = ('hip_flexion_rad', 'torso_flexion_rad')
 _RATES = {'hip_flexion_rad': 'hip_velocity_rad_s', 'torso_flexion_rad': 'torso_velocity_rad_s'}
 _LENGTH_M = {'mm': 1e-3, 'cm': 1e-2, 'm': 1.0}
+
+
+def _length_m(unit: str) -> float | None:
+    """Metres per ``unit``: mm, cm, m, or spelled out (some writers cut 'meters' to 'mete')."""
+    u = unit.strip().lower()
+    for prefix, scale in (('milli', 1e-3), ('centi', 1e-2), ('met', 1.0)):
+        if u.startswith(prefix):
+            return scale
+    return _LENGTH_M.get(u)
 _DEG = np.pi / 180.0
 _ANALOG_UNITS = {  # accepted ANALOG:UNITS per kind of signal, to SI; '' is taken as SI
     'voltage': {'': 1.0, 'v': 1.0, 'mv': 1e-3},
@@ -69,7 +78,6 @@ _ANALOG_UNITS = {  # accepted ANALOG:UNITS per kind of signal, to SI; '' is take
     'rate': {'': 1.0, 'rad/s': 1.0, 'deg/s': _DEG},
 }
 ANGLE_MARKERS = ('RSHO', 'RASI', 'RPSI', 'RKNE')
-METADATA_KEY = 'ergoskel.provenance'  # custom_data of the bag's metadata.yaml
 
 
 class C3dError(BagError):
@@ -143,10 +151,13 @@ def _gaps(data: dict) -> np.ndarray:
 
 
 def _markers(path: Path, data: dict, labels: list, marker_map: dict, required: dict,
-             optional) -> tuple[dict, dict, dict]:
+             optional, notes: list) -> tuple[dict, dict, dict]:
     """Lab-frame markers [m] (n, 3) by contract name, the labels used, gap frames filled."""
     units = _strings(data['parameters'], 'POINT', 'UNITS', 1)[0].lower()
-    scale = _LENGTH_M.get(units)
+    scale = _length_m(units)
+    if not units:  # Vicon's and most systems' unit; the plausibility checks catch a wrong one
+        scale = 1e-3
+        notes.append('POINT:UNITS empty: markers taken as mm')
     gap = _gaps(data)
     n = gap.shape[1]
     usable = (lambda k: np.count_nonzero(~gap[k]) >= 2) if n else (lambda k: False)
@@ -215,12 +226,13 @@ def _c3d_plate(path: Path, data: dict, plate: int | None) -> dict | None:
             raise C3dError(f'{path}: force platform {plate} asked for; the file has none')
         return None
     if plate is None:  # the plate that carries the most: the one the lifter stands on
-        plate = int(np.argmax([np.nanmean(np.abs(p['force'][2])) for p in plates]))
+        plate = int(np.argmax([np.nanmean(np.abs(p['force'][2])) if np.any(np.isfinite(
+            p['force'][2])) else -1.0 for p in plates]))
     if not 0 <= plate < len(plates):
         raise C3dError(f'{path}: force platform {plate} asked for; the file has {len(plates)} '
                        f'(0-{len(plates) - 1})')
     pf = plates[plate]
-    pos = _LENGTH_M.get(pf['unit_position'].lower())
+    pos = _length_m(pf['unit_position'])
     if pf['unit_force'] != 'N' or pos is None:
         raise C3dError(f'{path}: force platform {plate} in {pf["unit_force"]!r} and '
                        f'{pf["unit_position"]!r}; expected N and mm, cm or m')
@@ -239,6 +251,8 @@ def _csv_plate(path, columns, plate, unit) -> dict:
 
 def _rates(angle: np.ndarray, rate_hz: float) -> np.ndarray:
     """d(angle)/dt [rad/s]: Savitzky-Golay, :data:`RATE_WINDOW_S` window, cubic."""
+    from scipy.signal import savgol_filter  # scipy.signal takes a second or two to import
+
     window = max(int(round(RATE_WINDOW_S * rate_hz)) | 1, RATE_POLYORDER + 2)
     if angle.size < window:
         raise ValueError(f'{angle.size} frames are fewer than the {window}-frame rate window')
@@ -314,10 +328,16 @@ def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict 
     calibration make the virtual insole, its rate limits check ``rate_hz``.
     ``out_bag`` must not exist or be an empty folder.
     """
-    from ergoskel_runtime.graph import GraphParams
+    with warnings.catch_warnings():  # NaN statistics of untracked markers: the checks say it
+        warnings.simplefilter('ignore', RuntimeWarning)
+        return _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path,
+                        plate_columns, plate_length_unit, plate_feet, no_plate, axes, rate_hz,
+                        params)
 
+
+def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, plate_columns,
+             plate_length_unit, plate_feet, no_plate, axes, rate_hz, params) -> dict:
     path, out = Path(c3d_path), Path(out_bag)
-    params = params or GraphParams()
     marker_map = _merged(str(path), 'marker map', marker_map, DEFAULT_MARKER_MAP, T.MARKERS)
     analog_map = _merged(str(path), 'analog map', analog_map, DEFAULT_ANALOG_MAP,
                          DEFAULT_ANALOG_MAP)
@@ -325,7 +345,6 @@ def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict 
         raise C3dError(f'{path}: --plate-feet {plate_feet!r}; give auto, right or both')
     if out.exists() and (not out.is_dir() or any(out.iterdir())):
         raise C3dError(f'{out}: output folder exists and is not empty')
-    _check_rate(path, rate_hz, params)
     try:
         axes_given = A.parse(axes) if axes else None
         columns = plate_csv.parse_columns(plate_columns)
@@ -362,12 +381,14 @@ def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict 
     if not has_insole and plate_lab is None:
         raise C3dError(f'{path}: no insole channels ({", ".join(analog_map[v] for v in _VOLTAGES)})'
                        ' and no force plate to make a virtual insole from; give --plate-csv')
-    point_labels = _strings(data['parameters'], 'POINT', 'LABELS', data['points'].shape[1])
-    markers_lab, used, filled = _markers(path, data, point_labels, marker_map, required,
-                                         T.MARKERS + ('LHEE',))
-    if n_p < 2 and markers_lab:
+    if n_p < 2 and required:
         raise C3dError(f'{path}: {n_p} marker frame(s); a trial needs at least 2')
-    notes, absent = [], []
+    point_labels = _strings(data['parameters'], 'POINT', 'LABELS', data['points'].shape[1])
+    notes = []
+    markers_lab, used, filled = _markers(path, data, point_labels, marker_map, required,
+                                         T.MARKERS + ('LHEE',), notes)
+    if n_p < 2:
+        markers_lab = {}
 
     # Axes: everything lab-framed is turned into the contract's frame.
     R, how_axes = np.eye(3), 'none needed'
@@ -387,6 +408,13 @@ def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict 
             notes.append(f'markers and plate not written: {exc}')
             markers_lab, plate_lab = {}, None
     markers = {m: xyz @ R.T for m, xyz in markers_lab.items()}
+    # The graph (python-control, scipy) loads only for a file worth converting: a refusal is quick.
+    from ergoskel_runtime.graph import GraphParams
+    from ergoskel_runtime.replay import PROVENANCE_KEY
+
+    from . import resample
+    params = params or GraphParams()
+    _check_rate(path, rate_hz, params)
     heels = {m: markers.pop(m) for m in list(markers) if m not in T.MARKERS}  # LHEE: feet only
 
     # Device angles, at the point rate: channels, or the markers' kinematics.
@@ -495,7 +523,7 @@ def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict 
         # rosbags creates the bag folder itself: write it inside, then lift its files out.
         inner = tmp / out.name
         count = write_bag(inner, stamps, [(topic, sig, None) for topic, sig in streams])
-        _stamp_provenance(inner / 'metadata.yaml', provenance)
+        _stamp_provenance(inner / 'metadata.yaml', PROVENANCE_KEY, provenance)
         for f in inner.iterdir():
             f.rename(tmp / f.name)
         inner.rmdir()
@@ -513,10 +541,10 @@ def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict 
     }
 
 
-def _stamp_provenance(metadata: Path, provenance: dict) -> None:
+def _stamp_provenance(metadata: Path, key: str, provenance: dict) -> None:
     """Say in the bag's metadata.yaml (custom_data) where each input came from."""
     doc = yaml.safe_load(metadata.read_text())
     info = doc['rosbag2_bagfile_information']
     info['custom_data'] = {**(info.get('custom_data') or {}),
-                           METADATA_KEY: '; '.join(f'{k}: {v}' for k, v in provenance.items())}
+                           key: '; '.join(f'{k}: {v}' for k, v in provenance.items())}
     metadata.write_text(yaml.safe_dump(doc, sort_keys=False))

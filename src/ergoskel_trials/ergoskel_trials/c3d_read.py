@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-READ_TIMEOUT_S = 8.0  # a 10-minute 2 kHz trial reads in about a second; past this it hangs
+READ_TIMEOUT_S = 5.0  # the largest sample (4 MB) reads in 0.6 s; past this ezc3d hangs
 _PROCESSORS = {84: 'Intel', 85: 'DEC', 86: 'MIPS'}
 
 

@@ -12,13 +12,14 @@ names a label outright and is tried first.
 from __future__ import annotations
 
 import difflib
+import re
 
 # Contract marker -> stand-ins, in the order they are tried; a tuple is the mean of its labels.
 STAND_INS: dict[str, tuple] = {
     'RSHO': ('RSHO', 'LSHO', 'C7', 'CLAV', 'STRN'),
     'RASI': ('RASI', 'LASI'),
-    'RPSI': ('RPSI', 'LPSI', 'SACR'),
-    'RKNE': ('RKNE', 'LKNE'),
+    'RPSI': ('RPSI', 'LPSI', 'SACR', 'VSAC'),
+    'RKNE': ('RKNE', 'LKNE', ('RKNE1', 'RKNE2'), ('LKNE1', 'LKNE2'), 'RKNE1', 'LKNE1'),
     'RANK': ('RANK', 'LANK'),
     'RFIN': ('RFIN', 'LFIN', ('RWRA', 'RWRB'), ('LWRA', 'LWRB'), 'RWRA', 'RWRB', 'LWRA', 'LWRB'),
     'RTOE': ('RTOE', 'LTOE'),
@@ -27,9 +28,26 @@ STAND_INS: dict[str, tuple] = {
 MAX_MESSAGE = 300  # characters of a refusal, file name included
 
 
+# Other systems' names for the same landmarks: spelled out (BTS "R ASIS", Motion Analysis
+# "r heel", "r knee 1") and the CAST/ISB names of Qualisys and Visual3D ("R_IAS", "R_FCC").
+_SPELLED = {'ASIS': 'ASI', 'PSIS': 'PSI', 'KNEE': 'KNE', 'ANKLE': 'ANK', 'HEEL': 'HEE',
+            'SHOULDER': 'SHO', 'SHOULD': 'SHO', 'SACRUM': 'SACR',
+            'IAS': 'ASI', 'IPS': 'PSI', 'FLE': 'KNE', 'FAL': 'ANK', 'FCC': 'HEE', 'FM1': 'TOE',
+            'SAJ': 'SHO', 'SAE': 'SHO', 'CV7': 'C7', 'HM2': 'FIN'}
+_SPELLED_RE = re.compile(r'(R|L|RIGHT|LEFT)?(' + '|'.join(_SPELLED) + r')(\d?)')
+
+
 def bare(label: str) -> str:
-    """``label`` without its subject prefix, upper case: ``'Jo:rasi '`` -> ``'RASI'``."""
-    return label.rsplit(':', 1)[-1].strip().upper()
+    """``label`` as a Plug-in-Gait name: subject prefix, case, spaces and spelling dropped.
+
+    ``'Jo:rasi '`` -> ``'RASI'``, ``'R ASIS'`` -> ``'RASI'``, ``'r heel'`` -> ``'RHEE'``.
+    """
+    name = re.sub(r'[\s_.\-]', '', label.rsplit(':', 1)[-1]).upper()
+    m = _SPELLED_RE.fullmatch(name)
+    if m:
+        side = (m.group(1) or '')[:1]
+        name = side + _SPELLED[m.group(2)] + m.group(3)
+    return name
 
 
 def _name(option) -> str:
@@ -67,20 +85,26 @@ def refusal(where: str, missing: dict, labels: list[str]) -> str:
 
     ``missing`` maps a marker to what it was needed for.
     """
-    have = sorted({bare(lb) for lb in labels if lb.strip()})
-    parts = []
-    near = []
+    originals = {}
+    for lb in labels:
+        if lb.strip():
+            originals.setdefault(bare(lb), lb.strip())
+    by_purpose: dict[str, list] = {}
+    near: list[str] = []
     for m, purpose in missing.items():
-        alts = [_name(o) for o in STAND_INS.get(m, (m,))[1:4]]
-        parts.append(f'{m}' + (f' (or {"/".join(alts)})' if alts else '') + f' for {purpose}')
-        near += [n for n in difflib.get_close_matches(m, have, n=3, cutoff=0.5) if n not in near]
-    head = f'{where}: no usable marker: {"; ".join(parts)}'
+        alts = [_name(o) for o in STAND_INS.get(m, (m,))[1:3]]
+        by_purpose.setdefault(purpose, []).append(m + (f' (or {"/".join(alts)})' if alts else ''))
+        near += [originals[n] for n in difflib.get_close_matches(m, list(originals), 3, 0.5)
+                 if originals[n] not in near]
+    lack = '; '.join(f'for {p}: {", ".join(ms)}' for p, ms in by_purpose.items())
     tail = (f'; nearest labels: {", ".join(near)}' if near else
-            f'; the file has {len(have)} labels' + (f', e.g. {", ".join(have[:4])}' if have else ''))
-    text = head + tail
-    if len(text) > MAX_MESSAGE:  # drop stand-ins, then cut: the file and the first lack stay
-        text = (f'{where}: no usable marker: '
-                f'{"; ".join(f"{m} for {p}" for m, p in missing.items())}{tail}')
+            f'; the file has {len(originals)} labels' +
+            (f', e.g. {", ".join(list(originals.values())[:4])}' if originals else ''))
+    text = f'{where}: no tracked marker {lack}{tail}'
+    if len(text) > MAX_MESSAGE:  # drop the stand-ins, then cut: the file and the lack stay
+        lack = '; '.join(f'for {p}: {", ".join(m for m in missing if missing[m] == p)}'
+                         for p in by_purpose)
+        text = f'{where}: no tracked marker {lack}{tail}'
         if len(text) > MAX_MESSAGE:
             text = text[:MAX_MESSAGE - 3] + '...'
     return text

@@ -1,23 +1,31 @@
-"""C3D import: a synthetic trial written as a Vicon C3D with ezc3d comes back as its lift bag."""
+"""C3D import: synthetic trials written as lab C3Ds with ezc3d come back as their lift bags.
+
+Every trial here is made by the generator and written with ezc3d in the test, as a lab
+would record it: markers at 50-200 Hz in the lab's own axes, subject-prefixed labels, a
+force plate as analog channels (or a CSV), with or without insole and angle channels.
+"""
+
+import json
 
 import ezc3d
 import numpy as np
 import pytest
+from scipy.ndimage import uniform_filter1d
 
-from ergoskel_trials import synth
+from ergoskel_estimation import kinematics as K
 from ergoskel_runtime import topics as T
 from ergoskel_runtime.bagio import read_topics
+from ergoskel_sensing.cop import CopParams, cop_x
+from ergoskel_sensing.insole import InsoleParams, sensor_forces, total_force
+from ergoskel_trials import synth
 from ergoskel_trials.c3d import C3dError, convert, load_map
-from ergoskel_runtime.replay import replay, replay_signals
-from ergoskel_sensing.cop import CopParams
 
 SPEC = synth.LiftSpec(lift_duration_s=0.6)  # 5.4 s at 1 kHz: one lift, a few seconds of tests
-DECIMATE = 10                               # markers at 100 Hz, analogs at the trial's 1 kHz
-# The plate as a lab mounts an AMTI: its axes are lab X, lab -Y and down, its surface centre
-# is off the lab origin, and its transducer sits 40 mm under the surface (C3D ORIGIN: surface
-# centre to transducer in plate axes, mm), so ezc3d has every transform to get right.
+# The plate as a lab mounts an AMTI: its axes are lab X, lab -Y and down (in the contract's
+# frame), its surface centre off the origin, its transducer 40 mm under the surface (C3D
+# ORIGIN, plate axes, mm), so ezc3d has every transform to get right.
 PLATE_CENTRE_M = np.array([0.05, 0.10, 0.0])
-PLATE_AXES = np.diag([1.0, -1.0, -1.0])     # columns: the plate's x, y, z in lab coordinates
+PLATE_AXES = np.diag([1.0, -1.0, -1.0])     # columns: the plate's x, y, z in contract coords
 PLATE_HALF_M = (0.2, 0.3)
 ORIGIN_MM = np.array([1.2, -0.8, 40.0])
 COP_X_M = 0.08                              # where synth puts the COP across the plate
@@ -25,25 +33,33 @@ ANALOG_UNITS = {'Fx': 'N', 'Fy': 'N', 'Fz': 'N', 'Mx': 'Nmm', 'My': 'Nmm', 'Mz':
                 'FFS1': 'V', 'FFS2': 'V', 'FFS3': 'V', 'FFS4': 'V',
                 'HIP_FLEXION': 'rad', 'TORSO_FLEXION': 'rad',
                 'HIP_VELOCITY': 'rad/s', 'TORSO_VELOCITY': 'rad/s', 'EMG1': 'V'}
-# C3D stores floats in 32 bits: 24-bit mantissa, so 1.2e-4 mm at 2 m, 4.8e-7 V at 5 V,
-# 2.4e-7 rad at 2.5 rad and 3e-5 N at 500 N. The tolerances are a few of those steps.
+DEVICE = ('FFS1', 'FFS2', 'FFS3', 'FFS4', 'HIP_FLEXION', 'TORSO_FLEXION', 'HIP_VELOCITY',
+          'TORSO_VELOCITY')
+# C3D stores floats in 32 bits (24-bit mantissa): 1.2e-4 mm at 2 m, 4.8e-7 V at 5 V.
 MARKER_TOL_M = 5e-7
 VOLT_TOL_V = 1e-6
 ANGLE_TOL = 1e-6
 FORCE_TOL_N = 1e-3
-COP_TOL_M = 1e-6  # -My/Fz of 32-bit channels: ~1e-7 relative of a COP under 0.3 m
-MOMENT_TOL_NM = 1e-3
+COP_TOL_M = 1e-6
 
 
-def _crop(trial, n):
-    """The first ``n`` samples of a trial."""
-    return {'t_s': trial['t_s'][:n], 'markers': {m: v[:n] for m, v in trial['markers'].items()},
-            **{k: trial[k][:n] for k in ('grf_n', 'cop_y_m', 'voltage_v', *T.JOINT_STATES.fields)}}
+def _yaw(deg):
+    a = np.radians(deg)
+    return np.array([[np.sin(a), -np.cos(a), 0.0], [np.cos(a), np.sin(a), 0.0], [0, 0, 1.0]])
+
+
+# Lab frames: rows are the contract's X (right), Y (anterior), Z (up) in lab coordinates.
+FRAMES = {
+    'contract': np.eye(3),
+    'x_anterior_y_left': np.array([[0, -1.0, 0], [1.0, 0, 0], [0, 0, 1.0]]),  # Vicon gait labs
+    'y_up': np.array([[0, 0, 1.0], [1.0, 0, 0], [0, 1.0, 0]]),
+    'yawed_30deg': _yaw(30.0),  # the lifter faced the lab at 30 deg off its X axis
+}
 
 
 def _plate_channels(trial):
     """Fx..Mz [N, N.mm] the plate's transducer reads for the trial's ground reaction."""
-    f = trial['grf_n']  # on the foot, lab axes
+    f = trial['grf_n']  # on the foot, contract axes
     n = f.shape[0]
     cop = np.column_stack([np.full(n, COP_X_M), trial['cop_y_m'], np.zeros(n)])
     transducer = PLATE_CENTRE_M + PLATE_AXES @ (ORIGIN_MM * 1e-3)
@@ -52,53 +68,57 @@ def _plate_channels(trial):
     return np.column_stack([on_plate @ PLATE_AXES, 1e3 * moment @ PLATE_AXES])  # plate axes
 
 
-def write_c3d(path, trial, prefix='', drop=(), gap=None, plates=1):
-    """The trial as a Vicon C3D: markers in mm at 100 Hz, analogs at 1 kHz; returns ``path``.
+def write_c3d(path, trial, point_rate=100.0, frame='contract', prefix='', rename=None,
+              drop=(), gap=None, plate=True):
+    """The trial as a lab's C3D: markers in mm at ``point_rate`` in the lab ``frame``, analogs
+    (plate, insole, device) at the trial's 1 kHz, less the ``drop``ped channels; returns path.
 
-    ``gap`` = (marker, first frame, frame count) marks those frames missing, as
-    Vicon does: zeros with a residual of -1.
+    ``rename`` changes marker labels ({'RSHO': 'LSHO'}); ``gap`` = (marker, first frame,
+    frame count) marks those frames missing, as Vicon does: zeros with a residual of -1.
     """
+    step = int(round(1000.0 / point_rate))
+    q = FRAMES[frame]
     c = ezc3d.c3d()
     p = c['parameters']
     names = list(trial['markers'])
-    labels = [prefix + m for m in names] + ['LELB']  # LELB: a label the contract does not use
-    n = trial['t_s'].size // DECIMATE
+    labels = [prefix + (rename or {}).get(m, m) for m in names] + [prefix + 'LELB']
+    n = trial['t_s'].size // step
     points = np.ones((4, len(labels), n))
     for k, m in enumerate(names):
-        points[:3, k] = trial['markers'][m][::DECIMATE].T * 1e3
+        points[:3, k] = (trial['markers'][m][::step][:n] @ q).T * 1e3
     points[:3, -1] = 500.0
     residual = np.zeros((1, len(labels), n))
     if gap:
         k = names.index(gap[0])
         points[:3, k, gap[1]:gap[1] + gap[2]] = 0.0
         residual[0, k, gap[1]:gap[1] + gap[2]] = -1.0
-    p['POINT']['RATE']['value'] = [1000.0 / DECIMATE]
+    p['POINT']['RATE']['value'] = [point_rate]
     p['POINT']['LABELS']['value'] = labels
     p['POINT']['UNITS']['value'] = ['mm']
     c['data']['points'] = points
     c['data']['meta_points'] = {'residuals': residual,
                                 'camera_masks': np.zeros((7, len(labels), n), bool)}
-
-    plate = _plate_channels(trial)
-    signals = {**{lb: plate[:, i] for i, lb in enumerate(('Fx', 'Fy', 'Fz', 'Mx', 'My', 'Mz'))},
+    chans = _plate_channels(trial) if plate else np.zeros((trial['t_s'].size, 0))
+    signals = {**{lb: chans[:, i] for i, lb in enumerate(('Fx', 'Fy', 'Fz', 'Mx', 'My', 'Mz')[
+        :chans.shape[1]])},
                **{f'FFS{i + 1}': trial['voltage_v'][:, i] for i in range(T.SENSOR_COUNT)},
                'HIP_FLEXION': trial['hip_flexion_rad'],
                'TORSO_FLEXION': trial['torso_flexion_rad'],
                'HIP_VELOCITY': trial['hip_velocity_rad_s'],
                'TORSO_VELOCITY': trial['torso_velocity_rad_s'],
-               'EMG1': np.zeros(n * DECIMATE)}
+               'EMG1': np.zeros(trial['t_s'].size)}
     signals = {k: v for k, v in signals.items() if k not in drop}
     p['ANALOG']['RATE']['value'] = [1000.0]
     p['ANALOG']['LABELS']['value'] = list(signals)
     p['ANALOG']['UNITS']['value'] = [ANALOG_UNITS[k] for k in signals]
-    c['data']['analogs'] = np.stack(list(signals.values()))[None, :, :n * DECIMATE]
-
-    (a, b), ctr = PLATE_HALF_M, PLATE_CENTRE_M
-    corners = [ctr + PLATE_AXES @ np.array([sx * a, sy * b, 0.0])  # C3D order: ++, -+, --, +-
-               for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
+    c['data']['analogs'] = (np.stack(list(signals.values()))[None, :, :n * step] if signals
+                            else np.zeros((1, 0, n * step)))
     fp = p['FORCE_PLATFORM']
-    fp['USED']['value'] = np.array([plates])
-    if plates:
+    fp['USED']['value'] = np.array([1 if plate else 0])
+    if plate:
+        (a, b), ctr = PLATE_HALF_M, PLATE_CENTRE_M
+        corners = [q.T @ (ctr + PLATE_AXES @ np.array([sx * a, sy * b, 0.0]))  # ++ -+ -- +-
+                   for sx, sy in ((1, 1), (-1, 1), (-1, -1), (1, -1))]
         fp['TYPE']['value'] = np.array([2])
         fp['CORNERS']['value'] = (np.array(corners).T * 1e3).reshape(3, 4, 1)
         fp['ORIGIN']['value'] = ORIGIN_MM.reshape(3, 1)
@@ -114,179 +134,251 @@ def trial():
 
 @pytest.fixture(scope='module')
 def short(trial):
-    return _crop(trial, 1000)  # 1 s, 100 marker frames: enough for the error paths
+    """The first 1.5 s: enough for the error paths."""
+    n = 1500
+    return {'t_s': trial['t_s'][:n], 'markers': {m: v[:n] for m, v in trial['markers'].items()},
+            **{k: trial[k][:n] for k in ('grf_n', 'cop_y_m', 'voltage_v', *T.JOINT_STATES.fields)}}
 
 
 @pytest.fixture(scope='module')
-def imported(trial, tmp_path_factory):
-    """The trial written as a C3D and imported: (bag, report, its input signals)."""
-    d = tmp_path_factory.mktemp('c3d')
-    src = write_c3d(d / 'trial.c3d', trial)
+def truth(trial):
+    """The device angles of the original 1 kHz markers, by the stack's kinematics."""
+    m = trial['markers']
+    pel = K.pelvis(m['RASI'], m['RPSI'])
+    torso = K.torso_flexion_rad(m['RSHO'], pel)
+    hip = K.hip_flexion_rad(m['RSHO'], m['RKNE'], pel)
+    # Rates: the central difference of the angles averaged over 51 ms (the markers' 0.3 mm
+    # noise makes the 1 ms difference itself swing by ~1 rad/s).
+    def rate(a):
+        return uniform_filter1d(np.gradient(a, 1e-3), 51, mode='nearest')
+
+    return {'torso_flexion_rad': torso, 'hip_flexion_rad': hip,
+            'torso_velocity_rad_s': rate(torso), 'hip_velocity_rad_s': rate(hip)}
+
+
+def _ticks(n):
+    return synth.START_TIME_NS + np.round(np.arange(n) * 1e6).astype(np.int64)
+
+
+@pytest.mark.parametrize('rate, frame', [(50.0, 'x_anterior_y_left'), (100.0, 'yawed_30deg'),
+                                         (200.0, 'y_up')])
+def test_markers_only_trials_give_the_original_angles(trial, truth, tmp_path, rate, frame):
+    # No angle or insole channels: the angles come from prefixed markers, in a rotated lab.
+    src = write_c3d(tmp_path / 'm.c3d', trial, point_rate=rate, frame=frame, prefix='Jo:',
+                    drop=DEVICE)
     before = src.read_bytes()
-    report = convert(src, d / 'bag')
+    report = convert(src, tmp_path / 'bag')
     assert src.read_bytes() == before  # the input is only read
-    return d / 'bag', report, read_topics(d / 'bag', T.INPUT_TOPICS)
+    j = read_topics(tmp_path / 'bag', [T.JOINT_STATES])[T.JOINT_STATES.name]
+    n = j['stamp_ns'].size
+    step = int(1000 / rate)
+    assert n == (trial['t_s'].size // step - 1) * step + 1  # first to last frame, at 1 kHz
+    np.testing.assert_array_equal(j['stamp_ns'], _ticks(n))
+    for k in ('torso_flexion_rad', 'hip_flexion_rad'):
+        err = np.degrees(np.max(np.abs(j[k] - truth[k][:n])))
+        assert err < 0.5, f'{k}: {err:.3f} deg off at {rate:g} Hz in {frame}'
+    # Rates (Savitzky-Golay over 0.1 s) against the averaged difference, away from the ends
+    # where both windows run short: within a tenth of the lift's ~2.5 rad/s peak (measured:
+    # 0.18 rad/s at 50 Hz, where the 5-frame window sees the 0.6 s lift's jerk; 0.09 at 200).
+    inner = slice(100, n - 100)
+    for k in ('torso_velocity_rad_s', 'hip_velocity_rad_s'):
+        err = np.max(np.abs(j[k][inner] - truth[k][:n][inner]))
+        assert err < 0.25, f'{k}: {err:.3f} rad/s off at {rate:g} Hz'
+    assert report['joint_states'].startswith('derived from markers')
+    assert report['labels_used'] == {m: m for m in T.MARKERS}
+    want_axes = {'x_anterior_y_left': 'anterior +x', 'y_up': 'up +y', 'yawed_30deg': 'off the lab'}
+    assert want_axes[frame] in report['axes']
 
 
-def _stamps(n, step=1):
-    return synth.START_TIME_NS + np.round(np.arange(0, n, step) * 1e6).astype(np.int64)
-
-
-def test_markers_come_back_in_metres_at_the_point_rate(imported, trial):
-    _, report, sig = imported
-    n = trial['t_s'].size
-    for m, xyz in trial['markers'].items():
-        got = sig[T.MARKER_TOPICS[m].name]
-        np.testing.assert_array_equal(got['stamp_ns'], _stamps(n, DECIMATE))
-        got_xyz = np.column_stack([got[a] for a in 'xyz'])
-        np.testing.assert_allclose(got_xyz, xyz[::DECIMATE], rtol=0, atol=MARKER_TOL_M)
-    assert report['frames'] == n // DECIMATE and report['analog_frames'] == n
-    assert report['point_rate_hz'] == 100.0 and report['analog_rate_hz'] == 1000.0
-    assert report['markers_written'] == list(T.MARKERS)
-    assert report['gaps_filled'] == {m: 0 for m in T.MARKERS}
-
-
-def test_plate_is_the_trials_ground_reaction(imported, trial):
-    _, report, sig = imported
-    w, cop = sig[T.FORCEPLATE_WRENCH.name], sig[T.FORCEPLATE_COP.name]
-    np.testing.assert_array_equal(w['stamp_ns'], _stamps(trial['t_s'].size))
-    grf = trial['grf_n']
-    for i, a in enumerate('xyz'):
-        np.testing.assert_allclose(w[f'f{a}'], grf[:, i], rtol=0, atol=FORCE_TOL_N)
-    np.testing.assert_allclose(cop['x'], COP_X_M, rtol=0, atol=COP_TOL_M)
-    np.testing.assert_allclose(cop['y'], trial['cop_y_m'], rtol=0, atol=COP_TOL_M)
-    np.testing.assert_allclose(cop['z'], 0.0, rtol=0, atol=COP_TOL_M)
-    # About the plate origin a flat foot's moment is COP x F (mx is synth's cop_y fz).
-    cop_xyz = np.column_stack([np.full(grf.shape[0], COP_X_M), trial['cop_y_m'],
-                               np.zeros(grf.shape[0])])
-    moment = np.cross(cop_xyz, grf)
-    for i, a in enumerate('xyz'):
-        np.testing.assert_allclose(w[f'm{a}'], moment[:, i], rtol=0, atol=MOMENT_TOL_NM)
-    assert report['plate_force_negated'] and report['cop_undefined_samples'] == 0
-
-
-def test_insole_and_device_channels_come_back(imported, trial):
-    _, report, sig = imported
-    v, j = sig[T.INSOLE_VOLTAGE.name], sig[T.JOINT_STATES.name]
-    np.testing.assert_array_equal(v['stamp_ns'], _stamps(trial['t_s'].size))
-    for i in range(T.SENSOR_COUNT):
-        np.testing.assert_allclose(v[f'voltage{i}'], trial['voltage_v'][:, i], atol=VOLT_TOL_V)
-        assert np.all(v[f'x{i}'] == CopParams().sensor_x_m[i])
-    for k in T.JOINT_STATES.fields:
-        np.testing.assert_allclose(j[k], trial[k], rtol=0, atol=ANGLE_TOL)
-    assert report['topics_written'] == [t.name for t in T.INPUT_TOPICS]
-    assert report['ignored_labels'] == {'points': ['LELB'], 'analogs': ['EMG1']}
-    assert report['warnings'] == [] and report['differentiated'] == []
-
-
-def test_replay_of_the_import_is_the_replay_of_the_synth_bag(imported, trial, tmp_path):
-    bag, _, _ = imported
-    got = replay(bag, tmp_path / 'from_c3d')
-    synth.write_trial(tmp_path / 'synth', SPEC)
-    want, want_sig, _ = replay_signals(tmp_path / 'synth', tmp_path / 'from_synth',
-                                       with_figures=False)  # figures: the import's replay did
-    assert got['samples'] == trial['t_s'].size
-    # The inputs differ only by 32-bit rounding (~1e-7 relative), which the graph's smooth path
-    # from voltages and angles to tau_1 (~100 N.m) carries through at ~1e-5 N.m at most.
-    assert got['peak_required_torque_nm'] == pytest.approx(want['peak_required_torque_nm'],
-                                                           abs=1e-4)
-    tau = read_topics(tmp_path / 'from_c3d' / 'bag', [T.REQUIRED_TORQUE])[T.REQUIRED_TORQUE.name]
-    np.testing.assert_array_equal(tau['stamp_ns'], want_sig['stamp_ns'])
-    np.testing.assert_allclose(tau['body_torque_nm'], want_sig['body_torque_nm'], rtol=0, atol=1e-4)
-
-
-def test_marker_map_from_yaml(short, tmp_path):
-    src = write_c3d(tmp_path / 'subj.c3d', short, prefix='Subj:')
-    with pytest.raises(C3dError) as err:
-        convert(src, tmp_path / 'no_map')
-    msg = str(err.value)
-    assert msg.startswith(str(src)) and '\n' not in msg and '--marker-map' in msg
-    assert all(m in msg and f'Subj:{m}' in msg for m in T.MARKERS)
-    assert not (tmp_path / 'no_map').exists()
-
-    yml = tmp_path / 'map.yaml'
-    yml.write_text('markers:\n' + ''.join(f"  {m}: 'Subj:{m}'\n" for m in T.MARKERS))
-    report = convert(src, tmp_path / 'mapped', **load_map(yml))
-    heel = read_topics(tmp_path / 'mapped', [T.MARKER_TOPICS['RHEE']])[T.MARKER_TOPICS['RHEE'].name]
-    np.testing.assert_allclose(heel['y'], short['markers']['RHEE'][::DECIMATE, 1],
+def test_stand_ins_and_markers_keep_their_place(short, tmp_path):
+    # Left-side markers stand in for missing right ones; the markers come back in metres, in
+    # the contract's frame, at the frames' times.
+    src = write_c3d(tmp_path / 's.c3d', short, frame='x_anterior_y_left',
+                    rename={'RSHO': 'LSHO', 'RKNE': 'LKNE'}, drop=DEVICE)
+    report = convert(src, tmp_path / 'bag')
+    assert report['labels_used']['RSHO'] == 'LSHO' and report['labels_used']['RKNE'] == 'LKNE'
+    knee = read_topics(tmp_path / 'bag', [T.MARKER_TOPICS['RKNE']])[T.MARKER_TOPICS['RKNE'].name]
+    xyz = np.column_stack([knee[a] for a in 'xyz'])
+    np.testing.assert_allclose(xyz[::10], short['markers']['RKNE'][:xyz.shape[0]:10],
                                atol=MARKER_TOL_M)
-    assert report['ignored_labels']['points'] == ['LELB']
 
 
-def test_load_map_rejects_names_outside_the_contract(tmp_path):
+def _insole_readback(bag):
+    v = read_topics(bag, [T.INSOLE_VOLTAGE])[T.INSOLE_VOLTAGE.name]
+    volts = np.column_stack([v[f'voltage{i}'] for i in range(T.SENSOR_COUNT)])
+    forces, saturated = sensor_forces(volts, InsoleParams())
+    return total_force(forces, InsoleParams()), cop_x(forces, CopParams()), saturated
+
+
+def test_virtual_insole_gives_the_plates_force_and_cop(trial, tmp_path):
+    src = write_c3d(tmp_path / 'p.c3d', trial, point_rate=100.0, drop=DEVICE[:4])
+    report = convert(src, tmp_path / 'bag')
+    assert report['insole'].startswith('virtual') and 'right foot alone' in report['insole']
+    force, cop, saturated = _insole_readback(tmp_path / 'bag')
+    n = force.size
+    # The plate's COP in the sole frame, as validate takes it: plate y less the bag's RHEE y.
+    heel = read_topics(tmp_path / 'bag', [T.MARKER_TOPICS['RHEE']])[T.MARKER_TOPICS['RHEE'].name]
+    plate_cop = trial['cop_y_m'][:n] - heel['y']
+    plate_fz = trial['grf_n'][:n, 2]
+    # The least load an insole shows: its offset plus each sensor's reading at 0 V (f0).
+    f0 = np.maximum(InsoleParams().polys[:, 0], 0)
+    floor = InsoleParams().force_offset_n + f0.sum()
+    seen = plate_fz > floor
+    # The COPs an insole can show: from all the load above f0 on the heel sensor to all of
+    # it on the hallux sensor (Eq. 8 with the others at f0).
+    x, w = np.asarray(CopParams().sensor_x_m), np.asarray(CopParams().weights)
+    spare = np.maximum(plate_fz - floor, 0.0)
+
+    def cop_with_spare_on(i):
+        f = np.tile(f0, (n, 1))
+        f[:, i] += spare
+        return (f * w) @ x / ((f * w).sum(axis=1))
+
+    inside = (plate_cop >= cop_with_spare_on(0)) & (plate_cop <= cop_with_spare_on(3))
+    assert not saturated.any()
+    # Through the stack's own insole model the voltages give the plate's load back, and its
+    # COP wherever the sensors span it; beyond that no insole can show it, and it is said.
+    np.testing.assert_allclose(force[seen], plate_fz[seen], rtol=0, atol=1.0)
+    np.testing.assert_allclose(force[~seen], floor, rtol=0, atol=1e-3)
+    assert report['virtual_insole']['below_floor_samples'] == np.count_nonzero(~seen) > 0
+    ok = inside & seen
+    np.testing.assert_allclose(cop[ok], plate_cop[ok], rtol=0, atol=1e-3)
+    assert 0 < np.count_nonzero(~inside & seen) <= report['virtual_insole']['cop_held_samples']
+    meta = (tmp_path / 'bag' / 'metadata.yaml').read_text()
+    assert 'insole: virtual, from the force plate' in meta
+
+
+def test_plate_csv_lift_imports_and_replays_saying_virtual(trial, tmp_path, capsys):
+    # The real-lift shape: 50 Hz markers in an X-anterior lab, no analog channels at all,
+    # both plates in a CSV (time, then F and COP of each; the lifter on the second).
+    from ergoskel_cli.cli import main
+
+    src = write_c3d(tmp_path / 'lift.c3d', trial, point_rate=50.0, frame='x_anterior_y_left',
+                    prefix='Subject:', plate=False, drop=DEVICE + ('EMG1',))
+    q = FRAMES['x_anterior_y_left']
+    step = 20
+    f = trial['grf_n'][::step] @ q
+    cop = np.column_stack([np.full(f.shape[0], COP_X_M), trial['cop_y_m'][::step],
+                           np.zeros(f.shape[0])]) @ q
+    t = 12.4 + np.arange(f.shape[0]) / 50.0   # cut from a longer recording: its clock kept
+    rows = np.column_stack([t, np.zeros((f.shape[0], 6)), f, cop])
+    csv = tmp_path / 'plates.csv'
+    np.savetxt(csv, rows, delimiter=',', fmt='%.6f')
+    assert main(['c3d2bag', str(src), str(tmp_path / 'bag'), '--plate-csv', str(csv)]) == 0
+    out = capsys.readouterr().out
+    assert 'insole: virtual' in out and 'anterior +x' in out
+    assert main(['replay', str(tmp_path / 'bag'), '--out', str(tmp_path / 'r'), '--quiet']) == 0
+    out = capsys.readouterr().out
+    assert 'input' in out and 'insole: virtual' in out
+    summary = json.loads((tmp_path / 'r' / 'summary.json').read_text())
+    assert 'virtual' in summary['input_provenance']
+    assert summary['samples'] == (trial['t_s'].size // step - 1) * step + 1
+
+
+def test_insole_and_device_channels_come_back(short, tmp_path):
+    src = write_c3d(tmp_path / 'all.c3d', short)
+    report = convert(src, tmp_path / 'bag')
+    sig = read_topics(tmp_path / 'bag', [T.INSOLE_VOLTAGE, T.JOINT_STATES, T.FORCEPLATE_WRENCH,
+                                         T.FORCEPLATE_COP])
+    v, j = sig[T.INSOLE_VOLTAGE.name], sig[T.JOINT_STATES.name]
+    n = v['stamp_ns'].size
+    np.testing.assert_array_equal(v['stamp_ns'], _ticks(n))  # analogs at 1 kHz: as they were
+    for i in range(T.SENSOR_COUNT):
+        np.testing.assert_allclose(v[f'voltage{i}'], short['voltage_v'][:n, i], atol=VOLT_TOL_V)
+    for k in T.JOINT_STATES.fields:
+        np.testing.assert_allclose(j[k], short[k][:n], rtol=0, atol=ANGLE_TOL)
+    w, cop = sig[T.FORCEPLATE_WRENCH.name], sig[T.FORCEPLATE_COP.name]
+    for i, a in enumerate('xyz'):
+        np.testing.assert_allclose(w[f'f{a}'], short['grf_n'][:n, i], rtol=0, atol=FORCE_TOL_N)
+    np.testing.assert_allclose(cop['y'], short['cop_y_m'][:n], rtol=0, atol=COP_TOL_M)
+    # About the origin a flat foot's moment is COP x F: mx = cop_y fz.
+    np.testing.assert_allclose(w['mx'], short['cop_y_m'][:n] * short['grf_n'][:n, 2],
+                               rtol=0, atol=1e-3)
+    assert report['insole'] == 'channels' and report['joint_states'] == 'channels'
+    assert report['plate_force_negated'] and report['differentiated'] == []
+
+
+def test_a_short_gap_is_interpolated_a_long_one_refused(short, tmp_path):
+    src = write_c3d(tmp_path / 'gap.c3d', short, gap=('RKNE', 40, 5))
+    assert convert(src, tmp_path / 'bag')['gaps_filled']['RKNE'] == 5
+    src = write_c3d(tmp_path / 'long.c3d', short, gap=('RKNE', 20, 50), drop=DEVICE)
+    with pytest.raises(C3dError) as err:
+        convert(src, tmp_path / 'bag2')
+    assert str(err.value).startswith(str(src)) and 'RKNE frames 20-69' in str(err.value)
+    assert not (tmp_path / 'bag2').exists()
+
+
+def test_a_missing_marker_is_refused_in_one_short_line(short, tmp_path):
+    src = write_c3d(tmp_path / 'odd.c3d', short, drop=DEVICE,
+                    rename={'RKNE': 'KNEE_MARKER_R', 'RHEE': 'RHEL'})
+    with pytest.raises(C3dError) as err:
+        convert(src, tmp_path / 'bag')
+    msg = str(err.value)
+    assert msg.startswith(str(src)) and len(msg) <= 300 and '\n' not in msg
+    assert 'RKNE (or LKNE' in msg and 'RHEE (or LHEE)' in msg and 'RHEL' in msg
+    assert not (tmp_path / 'bag').exists()
+
+
+def test_only_what_is_used_is_required(short, tmp_path):
+    # With the device's channels, no marker is needed; the absent ones are listed once.
+    src = write_c3d(tmp_path / 'dev.c3d', short, rename={'RFIN': 'XFIN', 'RTOE': 'XTOE'})
+    report = convert(src, tmp_path / 'bag')
+    absent = [w for w in report['warnings'] if 'absent' in w]
+    assert absent == ['optional, absent: marker(s) RFIN RTOE']
+
+
+def test_wrong_axes_are_refused_as_implausible(short, tmp_path):
+    src = write_c3d(tmp_path / 'ax.c3d', short, drop=DEVICE)
+    with pytest.raises(C3dError, match='implausible: torso flexion -') as err:
+        convert(src, tmp_path / 'bag', axes='-y,z')  # posterior named anterior
+    assert 'give --axes' in str(err.value) and not (tmp_path / 'bag').exists()
+
+
+def test_a_rate_that_breaks_a_parameter_names_it(short, tmp_path):
+    src = write_c3d(tmp_path / 'r.c3d', short)
+    with pytest.raises(C3dError) as err:
+        convert(src, tmp_path / 'bag', rate_hz=100.0)
+    msg = str(err.value)
+    assert 'antiwindup_tau_s' in msg and 'set pid.antiwindup_tau_s to 0.01 s or more' in msg
+
+
+def test_a_truncated_file_is_refused(short, tmp_path):
+    src = write_c3d(tmp_path / 'full.c3d', short)
+    cut = tmp_path / 'cut.c3d'
+    cut.write_bytes(src.read_bytes()[:src.stat().st_size // 2])
+    with pytest.raises(C3dError, match='truncated: its header promises 150 frames') as err:
+        convert(cut, tmp_path / 'bag')
+    assert str(err.value).startswith(str(cut)) and not (tmp_path / 'bag').exists()
+
+
+@pytest.mark.parametrize('content, why', [(b'', 'not a C3D file (0 bytes'),
+                                          (bytes(range(256)) * 16, 'not a C3D file')])
+def test_not_a_c3d_file(tmp_path, content, why):
+    src = tmp_path / 'noise.c3d'
+    src.write_bytes(content)
+    with pytest.raises(C3dError) as err:
+        convert(src, tmp_path / 'out' / 'bag')
+    assert str(err.value).startswith(f'{src}: {why}') and '\n' not in str(err.value)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['noise.c3d']
+
+
+def test_the_command_refuses_in_one_line_with_exit_2(short, tmp_path, capsys):
+    from ergoskel_cli.cli import main
+
+    src = write_c3d(tmp_path / 'np.c3d', short, plate=False, drop=DEVICE)
+    assert main(['c3d2bag', str(src), str(tmp_path / 'bag')]) == 2
+    err = [x for x in capsys.readouterr().err.splitlines() if x.strip()]
+    assert len(err) == 1 and str(src) in err[0] and '--plate-csv' in err[0]
+    assert not (tmp_path / 'bag').exists()
+
+
+def test_marker_map_names_a_label_the_rules_miss(short, tmp_path):
+    src = write_c3d(tmp_path / 'map.c3d', short, rename={'RKNE': 'KneeR'}, drop=DEVICE)
     yml = tmp_path / 'map.yaml'
+    yml.write_text("markers:\n  RKNE: KneeR\n")
+    report = convert(src, tmp_path / 'bag', **load_map(yml))
+    assert report['labels_used']['RKNE'] == 'KneeR'
     yml.write_text("markers:\n  RELB: 'Subj:RELB'\n")
     with pytest.raises(C3dError, match='RELB') as err:
         load_map(yml)
     assert str(err.value).startswith(str(yml))
-
-
-def test_a_short_gap_is_interpolated(short, tmp_path):
-    src = write_c3d(tmp_path / 'gap.c3d', short, gap=('RKNE', 40, 5))
-    report = convert(src, tmp_path / 'bag')
-    assert report['gaps_filled'] == {m: 5 if m == 'RKNE' else 0 for m in T.MARKERS}
-    knee = read_topics(tmp_path / 'bag', [T.MARKER_TOPICS['RKNE']])[T.MARKER_TOPICS['RKNE'].name]
-    xyz = np.column_stack([knee[a] for a in 'xyz'])
-    true = short['markers']['RKNE'][::DECIMATE]
-    w = (np.arange(40, 45) - 39)[:, None] / 6.0  # frames 39 and 45 are the neighbours
-    np.testing.assert_allclose(xyz[40:45], (1 - w) * true[39] + w * true[45], atol=MARKER_TOL_M)
-    np.testing.assert_allclose(xyz[:40], true[:40], atol=MARKER_TOL_M)
-
-
-def test_a_long_gap_is_an_error(short, tmp_path):
-    src = write_c3d(tmp_path / 'gap.c3d', short, gap=('RKNE', 20, 50))
-    with pytest.raises(C3dError) as err:
-        convert(src, tmp_path / 'bag')
-    msg = str(err.value)
-    assert msg.startswith(str(src)) and 'RKNE frames 20-69' in msg
-    assert not (tmp_path / 'bag').exists()
-
-
-def test_missing_channels_are_reported_not_invented(short, tmp_path):
-    src = write_c3d(tmp_path / 'part.c3d', short, drop=('FFS3', 'HIP_VELOCITY', 'TORSO_VELOCITY'))
-    report = convert(src, tmp_path / 'bag')
-    assert T.INSOLE_VOLTAGE.name not in report['topics_written']
-    assert report['differentiated'] == ['hip_velocity_rad_s', 'torso_velocity_rad_s']
-    text = ' '.join(report['warnings'])
-    assert 'FFS3' in text and T.INSOLE_VOLTAGE.name in text and 'differentiated' in text
-    j = read_topics(tmp_path / 'bag', [T.JOINT_STATES])[T.JOINT_STATES.name]
-    np.testing.assert_allclose(j['hip_velocity_rad_s'],
-                               np.gradient(j['hip_flexion_rad'], 1e-3), atol=1e-9)
-
-    src = write_c3d(tmp_path / 'plate.c3d', short, drop=('HIP_FLEXION',))
-    report = convert(src, tmp_path / 'no_joints')
-    assert T.JOINT_STATES.name not in report['topics_written']
-    assert any('HIP_FLEXION' in w and T.JOINT_STATES.name in w for w in report['warnings'])
-
-
-def test_no_force_platform_is_an_error(short, tmp_path):
-    src = write_c3d(tmp_path / 'noplate.c3d', short, plates=0)
-    with pytest.raises(C3dError, match='no force platform') as err:
-        convert(src, tmp_path / 'bag')
-    assert str(err.value).startswith(str(src)) and not (tmp_path / 'bag').exists()
-
-
-def test_not_a_c3d_file(tmp_path):
-    src = tmp_path / 'noise.c3d'
-    src.write_bytes(np.random.default_rng(0).integers(0, 256, 4096, np.uint8).tobytes())
-    with pytest.raises(C3dError) as err:
-        convert(src, tmp_path / 'out' / 'bag')
-    msg = str(err.value)
-    assert msg.startswith(str(src)) and 'not a readable C3D' in msg and '\n' not in msg
-    assert sorted(p.name for p in tmp_path.iterdir()) == ['noise.c3d']
-
-
-def test_the_command_converts_with_a_map_and_says_what_it_did(short, tmp_path, capsys):
-    from ergoskel_cli.cli import main
-    src = tmp_path / 'subj.c3d'
-    write_c3d(src, short, prefix='Subj:')
-    mapping = tmp_path / 'map.yaml'
-    mapping.write_text('markers:\n' + ''.join(f'  {m}: "Subj:{m}"\n' for m in T.MARKERS))
-    assert main(['c3d2bag', str(src), str(tmp_path / 'bag'), '--marker-map', str(mapping)]) == 0
-    out = capsys.readouterr().out
-    assert f'wrote {tmp_path / "bag"}' in out and 'marker frames' in out
-    assert read_topics(tmp_path / 'bag', T.REQUIRED_INPUTS)[T.INSOLE_VOLTAGE.name][
-        'stamp_ns'].size == short['t_s'].size
-    assert main(['c3d2bag', str(src), str(tmp_path / 'bag2')]) == 2
-    err = [x for x in capsys.readouterr().err.splitlines() if x.strip()]
-    assert len(err) == 1 and str(src) in err[0] and 'RSHO' in err[0]

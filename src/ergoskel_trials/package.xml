@@ -10,10 +10,14 @@
   <exec_depend>ergoskel_common</exec_depend>
   <exec_depend>ergoskel_sensing</exec_depend>
   <exec_depend>ergoskel_runtime</exec_depend>
+  <exec_depend>ergoskel_estimation</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <!-- ezc3d (C3D import) has no rosdep key: pip install ezc3d (requirements.txt) -->
 
   <test_depend>python3-pytest</test_depend>
-  <test_depend>ergoskel_estimation</test_depend>
+  <test_depend>ergoskel_cli</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

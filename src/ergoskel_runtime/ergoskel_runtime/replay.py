@@ -60,7 +60,7 @@ def at_bag_rate(params: GraphParams, bag: Path, dt_s: float) -> GraphParams:
         raise ParamError(f'{bag}: at its {1.0 / dt_s:g} Hz sample rate: {exc}') from None
 
 
-PROVENANCE_KEY = 'ergoskel.provenance'  # written by ergoskel_trials.c3d: insole virtual or not
+PROVENANCE_KEY = 'ergoskel.provenance'  # ergoskel_trials.c3d writes it: where inputs came from
 
 
 def input_provenance(bag: Path) -> str | None:

@@ -31,6 +31,8 @@ import yaml
 
 from ergoskel_common.params import ParamError, read_yaml
 from ergoskel_estimation import kinematics as K
+from ergoskel_sensing.cop import CopParams
+from ergoskel_sensing.insole import InsoleParams
 
 from ergoskel_runtime import topics as T
 from ergoskel_runtime.bagio import BagError, atomic_dir, write_bag
@@ -51,6 +53,8 @@ MAX_FLEXION_DEG = 150.0
 MAX_TRUNK_M = 1.0          # pelvis to shoulder; a 2 m lifter's is ~0.6 m
 MIN_TRUNK_M = 0.15
 CSV_LENGTH_TOLERANCE_S = 0.1
+DEFAULT_RATE_HZ = 1000.0   # the controller's (PidParams.sample_period_s)
+PROVENANCE_KEY = 'ergoskel.provenance'  # metadata custom_data; ergoskel_runtime.replay reads it
 
 DEFAULT_MARKER_MAP: dict[str, str] = {}
 DEFAULT_ANALOG_MAP: dict[str, str] = {
@@ -316,7 +320,7 @@ def _check_rate(path: Path, rate_hz: float, params) -> None:
 def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict | None = None,
             plate: int | None = None, plate_csv_path=None, plate_columns: str | None = None,
             plate_length_unit: str = 'm', plate_feet: str = 'auto', no_plate: bool = False,
-            axes: str | None = None, rate_hz: float = 1000.0, params=None) -> dict:
+            axes: str | None = None, rate_hz: float = DEFAULT_RATE_HZ, params=None) -> dict:
     """Write the C3D trial ``c3d_path`` as the lift bag ``out_bag``; returns the report.
 
     ``marker_map`` (contract marker -> C3D label) and ``analog_map`` (contract
@@ -408,13 +412,15 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
             notes.append(f'markers and plate not written: {exc}')
             markers_lab, plate_lab = {}, None
     markers = {m: xyz @ R.T for m, xyz in markers_lab.items()}
-    # The graph (python-control, scipy) loads only for a file worth converting: a refusal is quick.
-    from ergoskel_runtime.graph import GraphParams
-    from ergoskel_runtime.replay import PROVENANCE_KEY
-
-    from . import resample
-    params = params or GraphParams()
-    _check_rate(path, rate_hz, params)
+    from . import resample  # scipy: loaded only for a file worth converting, so refusals are quick
+    if params is not None or rate_hz != DEFAULT_RATE_HZ:
+        # Only then can a parameter be wrong for the rate; the graph's module loads
+        # python-control (seconds), which the defaults at their own 1 kHz do not need.
+        from ergoskel_runtime.graph import GraphParams
+        params = params or GraphParams()
+        _check_rate(path, rate_hz, params)
+    insole_p = params.insole if params is not None else InsoleParams()
+    cop_p = params.cop if params is not None else CopParams()
     heels = {m: markers.pop(m) for m in list(markers) if m not in T.MARKERS}  # LHEE: feet only
 
     # Device angles, at the point rate: channels, or the markers' kinematics.
@@ -467,7 +473,7 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
         negated = bool(force[peak, 2] < 0)      # the force on the plate, not on the foot
         if negated:
             force = -force
-        unloaded = ~(force[:, 2] >= params.cop.min_force_n)
+        unloaded = ~(force[:, 2] >= cop_p.min_force_n)
         cop[unloaded] = np.nan
         moment = np.cross(np.nan_to_num(cop), force)  # a flat foot: no free moment
         streams.append((T.FORCEPLATE_WRENCH, {
@@ -478,9 +484,9 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
                       'cop_undefined_samples': int(np.count_nonzero(unloaded))})
         if np.any(unloaded):
             notes.append(f'{int(np.count_nonzero(unloaded))} samples with the plate under '
-                         f'{params.cop.min_force_n:g} N: COP undefined, written as NaN')
+                         f'{cop_p.min_force_n:g} N: COP undefined, written as NaN')
 
-    sx = params.cop.sensor_x_m
+    sx = cop_p.sensor_x_m
     xs = {f'x{i}': np.full(t.size, sx[i]) for i in range(T.SENSOR_COUNT)}
     insole_how = 'channels'
     if has_insole:
@@ -491,7 +497,7 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
              {**heels, 'RHEE': markers['RHEE']}.items()}, cop, plate_feet)
         heel_y = resample.smooth(markers['RHEE'][:, 1], point_rate, t, rate_hz)
         sole_cop = cop[:, 1] - heel_y          # the sole's X along the anterior axis, as validate
-        v, vfacts = virtual_insole(share * force[:, 2], sole_cop, params.insole, params.cop)
+        v, vfacts = virtual_insole(share * force[:, 2], sole_cop, insole_p, cop_p)
         volts = {f'voltage{i}': v[:, i] for i in range(T.SENSOR_COUNT)}
         insole_how = f'virtual, from the force plate ({feet_how})'
         facts.update({'virtual_insole': vfacts, 'plate_feet': feet_how})

@@ -306,6 +306,18 @@ def _foot_share(markers_c: dict, cop_c: np.ndarray, feet: str) -> tuple[float, s
     return 1.0, 'right foot alone on the plate (its COP is under the right heel line)'
 
 
+def _check_given_axes(R: np.ndarray, markers_lab: dict, axes: str, notes: list) -> None:
+    """Say so when ``--axes`` disagrees with what the motion shows (over 45 deg)."""
+    if not {'RASI', 'RPSI'} <= set(markers_lab):
+        return
+    try:
+        found, how = A.find(markers_lab)
+    except A.AxesError:
+        return  # the motion cannot tell: that is what --axes is for
+    if np.any(np.einsum('ij,ij->i', R[1:], found[1:]) < np.cos(np.radians(45.0))):
+        notes.append(f'--axes {axes} disagrees with the motion, which shows {how}')
+
+
 def _check_rate(path: Path, rate_hz: float, params) -> None:
     if not 50.0 <= rate_hz <= 10000.0:
         raise C3dError(f'{path}: --rate {rate_hz:g} Hz; give 50-10000 Hz (the controller '
@@ -361,9 +373,7 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
 
     point_rate = data['point_rate_hz']
     n_p = data['points'].shape[2]
-    if not MIN_POINT_RATE_HZ <= point_rate <= MAX_POINT_RATE_HZ:
-        raise C3dError(f'{path}: markers at {point_rate:g} Hz; accepted '
-                       f'{MIN_POINT_RATE_HZ:g}-{MAX_POINT_RATE_HZ:g} Hz')
+    rate_ok = MIN_POINT_RATE_HZ <= point_rate <= MAX_POINT_RATE_HZ
     analogs = _analogs(path, data, analog_map)
     analog_rate = data['analog_rate_hz']
     has_angles = all(a in analogs for a in _ANGLES)
@@ -385,14 +395,17 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
     if not has_insole and plate_lab is None:
         raise C3dError(f'{path}: no insole channels ({", ".join(analog_map[v] for v in _VOLTAGES)})'
                        ' and no force plate to make a virtual insole from; give --plate-csv')
+    if required and not rate_ok:
+        raise C3dError(f'{path}: markers at {point_rate:g} Hz; accepted '
+                       f'{MIN_POINT_RATE_HZ:g}-{MAX_POINT_RATE_HZ:g} Hz')
     if n_p < 2 and required:
         raise C3dError(f'{path}: {n_p} marker frame(s); a trial needs at least 2')
     point_labels = _strings(data['parameters'], 'POINT', 'LABELS', data['points'].shape[1])
     notes = []
     markers_lab, used, filled = _markers(path, data, point_labels, marker_map, required,
                                          T.MARKERS + ('LHEE',), notes)
-    if n_p < 2:
-        markers_lab = {}
+    if n_p < 2 or not rate_ok:  # nothing needs them: the bag goes without
+        markers_lab, used, filled = {}, {}, {}
 
     # Axes: everything lab-framed is turned into the contract's frame.
     R, how_axes = np.eye(3), 'none needed'
@@ -400,6 +413,7 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
         try:
             if axes_given is not None:
                 R, how_axes = A.rotation(*axes_given), f'given (--axes {axes})'
+                _check_given_axes(R, markers_lab, axes, notes)
             elif not {'RASI', 'RPSI'} <= set(markers_lab):
                 raise A.AxesError('no pelvis markers to find them from; give --axes')
             else:

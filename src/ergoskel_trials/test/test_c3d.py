@@ -334,6 +334,13 @@ def test_wrong_axes_are_refused_as_implausible(short, tmp_path):
     assert 'give --axes' in str(err.value) and not (tmp_path / 'bag').exists()
 
 
+def test_given_axes_that_disagree_with_the_motion_are_said(short, tmp_path):
+    src = write_c3d(tmp_path / 'ax.c3d', short, frame='x_anterior_y_left', drop=DEVICE)
+    report = convert(src, tmp_path / 'bag', axes='-y,z')  # lab -y is the lifter's right
+    assert any(w.startswith('--axes -y,z disagrees with the motion, which shows up +z') and
+               'anterior +x' in w for w in report['warnings'])
+
+
 def test_a_rate_that_breaks_a_parameter_names_it(short, tmp_path):
     src = write_c3d(tmp_path / 'r.c3d', short)
     with pytest.raises(C3dError) as err:

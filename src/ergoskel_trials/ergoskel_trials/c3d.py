@@ -436,6 +436,8 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
     insole_p = params.insole if params is not None else InsoleParams()
     cop_p = params.cop if params is not None else CopParams()
     heels = {m: markers.pop(m) for m in list(markers) if m not in T.MARKERS}  # LHEE: feet only
+    if used.get('RHEE') == 'LHEE':  # the left heel already stands in for the right one
+        heels.pop('LHEE', None)
 
     # Device angles, at the point rate: channels, or the markers' kinematics.
     joints_src, joint_rate, derived = {}, point_rate, []

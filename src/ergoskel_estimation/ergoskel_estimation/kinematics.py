@@ -47,3 +47,10 @@ def hip_flexion_rad(rsho: np.ndarray, rkne: np.ndarray, pelvis_m: np.ndarray) ->
 def hd_m(rfin: np.ndarray, pelvis_m: np.ndarray) -> np.ndarray:
     """Horizontal distance pelvis -> hand along Y [m] (Eq. 6)."""
     return np.asarray(rfin, dtype=float)[..., 1] - pelvis_m[..., 1]
+
+
+def device_angles_rad(rsho: np.ndarray, rasi: np.ndarray, rpsi: np.ndarray, rkne: np.ndarray
+                      ) -> tuple[np.ndarray, np.ndarray]:
+    """(hip flexion, torso flexion) [rad] from the four markers, as the device would read them."""
+    pel = pelvis(rasi, rpsi)
+    return hip_flexion_rad(rsho, rkne, pel), torso_flexion_rad(rsho, pel)

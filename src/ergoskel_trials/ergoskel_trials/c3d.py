@@ -264,13 +264,6 @@ def _rates(angle: np.ndarray, rate_hz: float) -> np.ndarray:
                          mode='interp')
 
 
-def marker_angles(markers: dict) -> dict:
-    """Hip and torso flexion [rad] from contract-frame markers (Eqs. 5-7)."""
-    pelvis = K.pelvis(markers['RASI'], markers['RPSI'])
-    return {'hip_flexion_rad': K.hip_flexion_rad(markers['RSHO'], markers['RKNE'], pelvis),
-            'torso_flexion_rad': K.torso_flexion_rad(markers['RSHO'], pelvis)}
-
-
 def _plausible(path: Path, markers: dict, angles: dict, how_axes: str) -> None:
     trunk = float(np.median(np.linalg.norm(
         markers['RSHO'] - K.pelvis(markers['RASI'], markers['RPSI']), axis=1)))
@@ -451,7 +444,8 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
                     joints_src[r] = _rates(analogs[a], analog_rate)
                     derived.append(r)
         else:
-            angles = marker_angles(markers)
+            hip, torso = K.device_angles_rad(*(markers[m] for m in ANGLE_MARKERS))
+            angles = {'hip_flexion_rad': hip, 'torso_flexion_rad': torso}
             _plausible(path, markers, angles, how_axes)
             joints_src = {**angles, **{_RATES[a]: _rates(v, point_rate) for a, v in
                                        angles.items()}}

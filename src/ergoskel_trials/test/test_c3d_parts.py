@@ -129,3 +129,19 @@ def test_resampling_interpolates_as_documented():
     assert np.max(np.abs(np.interp(ticks, t2, tone))) > 0.9       # unfiltered: aliased
     down = resample.analog(tone, 2000.0, ticks, 1000.0)
     assert np.max(np.abs(down[100:-100])) < 0.02
+
+
+def test_a_read_that_does_not_finish_is_given_up(tmp_path):
+    # A file ezc3d reads fine, given no time at all: the child is stopped, the file refused.
+    import ezc3d
+    from ergoskel_trials.c3d_read import C3dReadError, read
+
+    c = ezc3d.c3d()
+    c['parameters']['POINT']['RATE']['value'] = [100.0]
+    c['parameters']['POINT']['LABELS']['value'] = ['RASI']
+    c['data']['points'] = np.ones((4, 1, 10))
+    path = tmp_path / 'ok.c3d'
+    c.write(str(path))
+    assert read(path, False)['points'].shape == (4, 1, 10)
+    with pytest.raises(C3dReadError, match='ok.c3d: ezc3d did not finish reading it in 0 s'):
+        read(path, False, timeout_s=0.0)

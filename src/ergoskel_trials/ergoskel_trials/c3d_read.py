@@ -5,7 +5,8 @@ garbage and formats ezc3d cannot read never reach it; after the read,
 :func:`check_frames` compares the frames the file promises with the frames
 its bytes hold, so a truncated file is refused in one line. ezc3d 1.7 blocks for minutes, or for ever, on some damaged
 parameter sections (c3d.org sample18 and sample22 among them): :func:`read`
-runs it in a forked child and gives up after :data:`READ_TIMEOUT_S`. The
+runs it in a forked child and gives up after :data:`READ_TIMEOUT_S` plus
+:data:`READ_S_PER_MB` per megabyte. The
 file is read once; the force platforms are computed from that same read, and
 only when asked for.
 
@@ -20,7 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-READ_TIMEOUT_S = 5.0  # the largest sample (4 MB) reads in 0.6 s; past this ezc3d hangs
+# ezc3d reads ~7 MB/s here (a 4 MB trial in 0.6 s); a file gets 3 s plus 1 s per MB, so a
+# damaged one is given up within seconds and a long trial of 100 MB still has 100 s.
+READ_TIMEOUT_S = 3.0
+READ_S_PER_MB = 1.0
 _PROCESSORS = {84: 'Intel', 85: 'DEC', 86: 'MIPS'}
 
 
@@ -119,7 +123,7 @@ def _child(conn, path: str, platforms: bool) -> None:
         conn.close()
 
 
-def read(path: Path, platforms: bool, timeout_s: float = READ_TIMEOUT_S) -> dict:
+def read(path: Path, platforms: bool, timeout_s: float | None = None) -> dict:
     """The C3D at ``path`` through ezc3d, read once; raises :class:`C3dReadError`.
 
     Returns ``point_rate_hz``, ``analog_rate_hz``, ``header_frames``,
@@ -134,6 +138,8 @@ def read(path: Path, platforms: bool, timeout_s: float = READ_TIMEOUT_S) -> dict
     if not path.is_file():  # ezc3d blocks for ever on a folder
         raise C3dReadError(f'{path}: not a file')
     header = check_header(path)
+    if timeout_s is None:
+        timeout_s = READ_TIMEOUT_S + READ_S_PER_MB * path.stat().st_size / 1e6
     if 'fork' not in multiprocessing.get_all_start_methods():
         try:  # no fork (Windows, macOS spawn): read here, unbounded
             return {**_load(str(path), platforms), 'header': header}
@@ -146,7 +152,7 @@ def read(path: Path, platforms: bool, timeout_s: float = READ_TIMEOUT_S) -> dict
     child.close()
     try:
         if not parent.poll(timeout_s):
-            raise C3dReadError(f'{path}: ezc3d did not finish reading it in {timeout_s:g} s '
+            raise C3dReadError(f'{path}: ezc3d did not finish reading it in {timeout_s:.3g} s '
                                '(a damaged parameter section?); refused')
         status, value = parent.recv()
     except EOFError:

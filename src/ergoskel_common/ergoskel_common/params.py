@@ -4,7 +4,8 @@ Each stage declares a frozen dataclass whose fields are made with :func:`param`:
 the default, its unit, where the number comes from, and its valid range. The
 same declaration feeds three consumers:
 
-* ``ergoskel replay --params FILE`` (:func:`load_yaml`, :func:`build`),
+* ``ergoskel replay --params FILE`` (:func:`build`, through
+  :mod:`ergoskel_common.param_file`, which reads the file as ROS does),
 * the rclpy nodes, which turn each field into a declared ROS parameter with a
   ``ParameterDescriptor`` (units in the description, a floating-point range),
 * the parameter file ``ergoskel_bringup/config/ergoskel.yaml``.
@@ -16,8 +17,10 @@ because every stage config is immutable and rebuilt whole.
 
 from __future__ import annotations
 
+import codecs
 import dataclasses
 import math
+import re
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any, TypeVar
@@ -146,36 +149,47 @@ def build(cls: type[T], values: Mapping[str, Any] | None = None, base: T | None 
     return cfg
 
 
-def read_yaml(path: Path, what: str, error: type[Exception]):
-    """The YAML document in ``path``; an unreadable or malformed file raises ``error`` with one
-    line naming the file, ``what`` it is, and where the YAML breaks."""
+# What libyaml, and so rcl, refuses in a text stream (PyYAML's Reader.NON_PRINTABLE).
+_NOT_TEXT = re.compile('[^\x09\x0A\x0D\x20-\x7E\x85\xA0-\uD7FF\uE000-\uFFFD'
+                       '\U00010000-\U0010FFFF]')
+
+
+def read_text(path: Path, what: str, error: type[Exception]) -> str:
+    """The text of ``path``; an unreadable or binary file raises ``error`` with one line naming
+    the file, ``what`` it is, and the first byte that is not text.
+
+    Encodings as libyaml takes them: UTF-16 after its byte-order mark, else
+    UTF-8 (an optional BOM skipped).
+    """
     try:
-        return yaml.safe_load(path.read_text())
+        data = path.read_bytes()
     except OSError as exc:
-        raise error(f'{path}: cannot read {what} ({exc.strerror or exc})') from exc
+        raise error(f'{path}: cannot read {what} ({exc.strerror or exc})') from None
+    utf16 = data[:2] in (codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)
+    encoding = 'utf-16' if utf16 else 'utf-8-sig'
+    try:
+        text = data.decode(encoding)
+    except UnicodeDecodeError as exc:
+        raise error(f'{path}: {what} is not a text file (byte 0x{data[exc.start]:02x} at offset '
+                    f'{exc.start}: not {"UTF-16" if utf16 else "UTF-8"})') from None
+    bad = _NOT_TEXT.search(text)
+    if bad:
+        bom = 2 if utf16 else 3 if data.startswith(codecs.BOM_UTF8) else 0
+        start = bom + len(text[:bad.start()].encode('utf-16-le' if utf16 else 'utf-8'))
+        char = bad.group()
+        what_char = f'byte 0x{ord(char):02x}' if ord(char) < 0x80 else f'character U+{ord(char):04X}'
+        raise error(f'{path}: {what} is not a text file ({what_char} at offset {start})')
+    return text
+
+
+def read_yaml(path: Path, what: str, error: type[Exception]):
+    """The YAML document in ``path`` (PyYAML's safe schema); an unreadable, binary or malformed
+    file raises ``error`` with one line naming the file, ``what`` it is, and where it breaks."""
+    text = read_text(path, what, error)
+    try:
+        return yaml.safe_load(text)
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
         why = getattr(exc, 'problem', None) or str(exc).splitlines()[0]
-        raise error(f'{path}: {what} is not valid YAML{where}: {why}') from exc
-
-
-def load_yaml(path: str | Path) -> dict[str, dict[str, Any]]:
-    """Read a ROS 2 parameter file: ``{node: {ros__parameters: {name: value}}}``.
-
-    Returns ``{node: {name: value}}``. A file that is not of that shape raises
-    :class:`ParamError` naming the file and the problem.
-    """
-    path = Path(path)
-    doc = read_yaml(path, 'parameter file', ParamError)
-    if doc is None:
-        return {}
-    if not isinstance(doc, dict):
-        raise ParamError(f'{path}: expected a mapping of node names, got {type(doc).__name__}')
-    out: dict[str, dict[str, Any]] = {}
-    for node, body in doc.items():
-        node = str(node).lstrip('/')
-        if not isinstance(body, dict) or not isinstance(body.get('ros__parameters'), dict):
-            raise ParamError(f'{path}: node {node!r} has no "ros__parameters" mapping')
-        out[node] = dict(body['ros__parameters'])
-    return out
+        raise error(f'{path}: {what} is not valid YAML{where}: {why}') from None

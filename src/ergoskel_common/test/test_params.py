@@ -2,7 +2,7 @@ import dataclasses
 
 import pytest
 
-from ergoskel_common.params import ParamError, build, infos, load_yaml, param
+from ergoskel_common.params import ParamError, build, infos, param
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,27 +48,3 @@ def test_refused_values_name_the_parameter(values, words):
     with pytest.raises(ParamError) as err:
         build(Demo, values)
     assert words in str(err.value)
-
-
-def test_load_yaml(tmp_path):
-    f = tmp_path / 'p.yaml'
-    f.write_text('/pid:\n  ros__parameters:\n    kp: 0.2\nmotor:\n  ros__parameters: {}\n')
-    assert load_yaml(f) == {'pid': {'kp': 0.2}, 'motor': {}}
-
-
-@pytest.mark.parametrize('text, words', [
-    ('pid: [1, 2', 'not valid YAML'),
-    ('- 1\n- 2\n', 'expected a mapping'),
-    ('pid:\n  kp: 0.2\n', 'no "ros__parameters"'),
-])
-def test_malformed_yaml_names_file(tmp_path, text, words):
-    f = tmp_path / 'bad.yaml'
-    f.write_text(text)
-    with pytest.raises(ParamError) as err:
-        load_yaml(f)
-    assert str(f) in str(err.value) and words in str(err.value)
-
-
-def test_missing_file(tmp_path):
-    with pytest.raises(ParamError, match='cannot read parameter file'):
-        load_yaml(tmp_path / 'none.yaml')

@@ -32,7 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ergoskel_common.params import ParamError, build, infos, load_yaml
+from ergoskel_common.param_file import load_nodes
+from ergoskel_common.params import ParamError, build, infos
 from ergoskel_control.pid import Pid, PidParams
 from ergoskel_control.safety import Fault, FrozenRun, SafetyParams, Supervisor, frozen_flags, \
     reading_faults
@@ -59,22 +60,19 @@ class GraphParams:
     pid: PidParams = PidParams()
     safety: SafetyParams = SafetyParams()
     motor: MotorParams = MotorParams()
+    # The parameter file these came from and the ``node.name``s it sets, so that a run that
+    # must replace one of them can say so; not compared: equal values make equal runs.
+    source: str | None = dataclasses.field(default=None, compare=False)
+    given: frozenset = dataclasses.field(default=frozenset(), compare=False)
 
     @classmethod
     def from_yaml(cls, path: str | Path | None) -> GraphParams:
-        """Parameters from a ROS 2 parameter file; nodes it does not name keep defaults."""
+        """Parameters from a ROS 2 parameter file, read as the nodes read it; nodes it does not
+        name keep their defaults."""
         if path is None:
             return cls()
-        doc = load_yaml(path)
-        unknown = sorted(set(doc) - set(NODE_PARAMS))
-        if unknown:
-            raise ParamError(f'{path}: unknown node(s) {", ".join(unknown)}; '
-                             f'known: {", ".join(NODE_PARAMS)}')
-        try:
-            return cls(**{node: build(klass, doc.get(node)) for node, klass in
-                          NODE_PARAMS.items()})
-        except ParamError as exc:
-            raise ParamError(f'{path}: {exc}') from exc
+        configs, given = load_nodes(path, NODE_PARAMS)
+        return cls(**configs, source=str(path), given=given)
 
     def with_sample_period(self, dt_s: float) -> GraphParams:
         return dataclasses.replace(

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
@@ -53,7 +54,19 @@ def replay(bag: str | Path, out: str | Path, params: GraphParams | None = None,
 
 
 def at_bag_rate(params: GraphParams, bag: Path, dt_s: float) -> GraphParams:
-    """``params`` at the bag's sample period; a setting that period refuses names the bag."""
+    """``params`` at the bag's sample period.
+
+    A period the parameter file sets and the bag contradicts is refused rather
+    than replaced: the same file would run the live nodes at the wrong period.
+    A setting that the bag's period makes invalid names the bag.
+    """
+    for name in sorted(params.given):
+        node, _, field = name.partition('.')
+        set_s = getattr(getattr(params, node), field)
+        if field == 'sample_period_s' and not math.isclose(set_s, dt_s, rel_tol=1e-6):
+            raise ParamError(f'{params.source}: {name} is {set_s:g} s but {bag} is sampled every '
+                             f'{dt_s:g} s ({1.0 / dt_s:g} Hz); the replay runs at the bag\'s '
+                             f'period, as the live nodes must: set {dt_s:g} or leave it out')
     try:
         return params.with_sample_period(dt_s)
     except ParamError as exc:
@@ -121,5 +134,6 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
                                                 diagnostics(sig), progress)
         summary['figures'] = [p.name for p in drawn.result()] if drawn else []
         summary['input_bag'] = str(bag)
-        (tmp / 'summary.json').write_text(json.dumps(summary, indent=2) + '\n')
+        # allow_nan=False: bare NaN is not JSON; summarize() has made every such number null.
+        (tmp / 'summary.json').write_text(json.dumps(summary, indent=2, allow_nan=False) + '\n')
     return summary, sig, inputs

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +12,60 @@ from ergoskel_control.safety import ARMED, ESTOPPED, Fault
 from . import topics as T
 
 
+# The signals each summary number is made from: where one is undefined, they say why.
+_MADE_FROM = {
+    'peak_required_torque_nm': ('body_torque_nm',),
+    'peak_spring_torque_nm': ('spring_torque_nm',),
+    'peak_command_torque_nm': ('command_torque_nm',),
+    'peak_measured_torque_nm': ('joint_torque_nm',),
+    'tracking_rmse_nm': ('command_torque_nm', 'joint_torque_nm'),
+    'tracking_max_abs_error_nm': ('command_torque_nm', 'joint_torque_nm'),
+    'peak_current_a': ('current_a',),
+    'peak_current_command_a': ('current_cmd_a',),
+    'peak_voltage_v': ('voltage_v_motor',),
+    'peak_motor_speed_rad_s': ('motor_speed_rad_s',),
+    'peak_bcf_unassisted_n': ('bcf_n',),
+    'peak_bcf_assisted_n': ('bcf_assisted_n',),
+    'peak_bcf_reduction_percent': ('bcf_n', 'bcf_assisted_n'),
+    'mean_bcf_reduction_percent': ('bcf_n', 'bcf_assisted_n'),
+}
+
+
+def _why_undefined(key: str, value: float, sig: dict, t: np.ndarray) -> str:
+    """One line on why ``key`` came out ``value`` (NaN or infinite)."""
+    if key == 'sample_rate_hz':
+        return 'fewer than two samples: no sample period'
+    reasons = []
+    for name in _MADE_FROM.get(key, ()):
+        bad = ~np.isfinite(sig[name])
+        if np.any(bad):
+            k = int(np.argmax(bad))
+            reasons.append(f'{name} is not finite at {int(np.count_nonzero(bad))} of '
+                           f'{bad.size} samples (first at t = {t[k]:.3f} s)')
+    return '; '.join(reasons) or f'it comes out {value} (no finite reading to take it from)'
+
+
+def strict_numbers(summary: dict, sig: dict) -> dict:
+    """``summary`` with every NaN or infinite number replaced by None (JSON ``null``) and
+    ``KEY_why`` beside it, so that summary.json is strict JSON."""
+    t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
+    out = {}
+    for key, value in summary.items():
+        out[key] = value
+        if isinstance(value, float) and not math.isfinite(value):
+            out[key] = None
+            out[f'{key}_why'] = _why_undefined(key, value, sig, t)
+    return out
+
+
 def summarize(sig: dict, params) -> dict:
-    """The summary.json of a replay (SI units, named in each key)."""
+    """The summary.json of a replay (SI units, named in each key); a number the run leaves
+    undefined is None, with the reason in ``KEY_why``."""
+    with np.errstate(invalid='ignore', divide='ignore'):
+        return strict_numbers(_numbers(sig, params), sig)
+
+
+def _numbers(sig: dict, params) -> dict:
     t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
     real = sig['real']
     err = (sig['command_torque_nm'] - sig['joint_torque_nm'])[real]
@@ -27,8 +80,8 @@ def summarize(sig: dict, params) -> dict:
         'peak_spring_torque_nm': float(np.max(sig['spring_torque_nm'])),
         'peak_command_torque_nm': float(np.max(sig['command_torque_nm'])),
         'peak_measured_torque_nm': float(np.max(sig['joint_torque_nm'])),
-        'tracking_rmse_nm': float(np.sqrt(np.mean(err ** 2))),
-        'tracking_max_abs_error_nm': float(np.max(np.abs(err))),
+        'tracking_rmse_nm': float(np.sqrt(np.mean(err ** 2))) if err.size else math.nan,
+        'tracking_max_abs_error_nm': float(np.max(np.abs(err))) if err.size else math.nan,
         'peak_current_a': float(np.max(np.abs(sig['current_a']))),
         'peak_current_command_a': float(np.max(np.abs(sig['current_cmd_a']))),
         'peak_voltage_v': float(np.max(np.abs(sig['voltage_v_motor']))),
@@ -73,7 +126,7 @@ def diagnostics(sig: dict) -> list[tuple[str, str, int, object]]:
 
 
 def human_summary(summary: dict) -> str:
-    s = summary
+    s = {k: _Shown(v) for k, v in summary.items()}
     return '\n'.join([
         f"{s['samples']} samples, {s['duration_s']:.2f} s at {s['sample_rate_hz']:.0f} Hz, "
         f"assist {s['assist_percent']:.0f} %",
@@ -88,8 +141,18 @@ def human_summary(summary: dict) -> str:
         f"BCF     peak {s['peak_bcf_unassisted_n']:.0f} N -> {s['peak_bcf_assisted_n']:.0f} N "
         f"with the device ({s['peak_bcf_reduction_percent']:.1f} % less; "
         f"{s['mean_bcf_reduction_percent']:.1f} % less on average)",
-        _safety_line(s['safety']),
-    ] + ([f"input   {s['input_provenance']}"] if s.get('input_provenance') else []))
+        _safety_line(summary['safety']),
+    ] + ([f"input   {summary['input_provenance']}"] if summary.get('input_provenance') else []))
+
+
+class _Shown:
+    """A summary number for the printed report: 'undefined' where summary.json has null."""
+
+    def __init__(self, value) -> None:
+        self.value = value
+
+    def __format__(self, spec: str) -> str:
+        return 'undefined' if self.value is None else format(self.value, spec)
 
 
 def _safety_line(s: dict) -> str:

@@ -93,9 +93,11 @@ def test_input_bag_is_not_modified(bag_copy, tmp_path):
 
 
 @pytest.mark.parametrize('text, words', [
-    ('pid:\n  ros__parameters:\n    kp: -3\n', 'kp: -3.0 is below its minimum'),
-    ('pid:\n  ros__parameters:\n    kpp: 1\n', 'unknown parameter(s) kpp'),
-    ('pidd:\n  ros__parameters:\n    kp: 1\n', 'unknown node(s) pidd'),
+    ('pid:\n  ros__parameters:\n    kp: -3.0\n', 'kp: -3.0 is below its minimum'),
+    ('pid:\n  ros__parameters:\n    kp: -3\n', "kp' to '-3' of type 'INTEGER', expecting type "
+                                               "'DOUBLE'"),
+    ('pid:\n  ros__parameters:\n    kpp: 1.0\n', "/pid has no parameter 'kpp'"),
+    ('pidd:\n  ros__parameters:\n    kp: 1.0\n', 'no node is called /pidd'),
     ('pid: [\n', 'not valid YAML'),
 ])
 def test_bad_parameter_file(tmp_path, text, words):
@@ -146,7 +148,7 @@ def _unknown_topics(bag, tmp_path):
     ('corrupted', 'cannot read bag'), ('no_samples', 'has no messages'),
     ('unknown_topics', 'missing topic(s) /exo/joint_states, /insole/right/voltage '
                        '(it has /some/other)'),
-    ('bad_yaml', 'not valid YAML'), ('yaml_not_params', 'has no "ros__parameters" mapping'),
+    ('bad_yaml', 'not valid YAML'), ('yaml_not_params', 'a value before ros__parameters'),
     ('param_out_of_range', 'assist_percent: 150.0 is above its maximum 100.0')])
 def test_every_bad_file_gives_one_error_line_exit_2_and_no_output(
         case, words, bag_copy, stoop_bag, tmp_path, capsys):
@@ -167,7 +169,7 @@ def test_every_bad_file_gives_one_error_line_exit_2_and_no_output(
         named.write_text({'bad_yaml': 'pid: {kp: [\n',
                           'yaml_not_params': 'pid:\n  kp: 1\n',
                           'param_out_of_range': 'required_torque:\n  ros__parameters:\n'
-                                                '    assist_percent: 150\n'}[case])
+                                                '    assist_percent: 150.0\n'}[case])
         args = ['--params', str(named)]
     out = tmp_path / 'out'
     assert main(['replay', str(bag), '--out', str(out), '--quiet', *args]) == 2

@@ -27,7 +27,7 @@ def test_every_parameter_has_unit_and_doc():
 
 def test_yaml_overrides_reach_the_stage(tmp_path):
     f = tmp_path / 'p.yaml'
-    f.write_text('required_torque:\n  ros__parameters:\n    assist_percent: 50\n')
+    f.write_text('required_torque:\n  ros__parameters:\n    assist_percent: 5e1\n')
     p = GraphParams.from_yaml(f)
     assert p.required_torque.assist_percent == 50.0
     assert p.pid == GraphParams().pid

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import sys
 from pathlib import Path
 
@@ -162,22 +163,37 @@ def _params(args) -> int:
     return 0
 
 
-def main(argv=None) -> int:
+# Modules some commands import that a package declares as an extra, not a requirement:
+# their absence is one line saying how to install them.
+EXTRAS = {'ezc3d': 'C3D import needs ezc3d: pip install ezc3d'}
+
+
+def parser() -> argparse.ArgumentParser:
+    """The command line: every subcommand with its arguments and one example."""
     ap = argparse.ArgumentParser(prog='ergoskel', description=__doc__)
+    ap.add_argument('--version', action='version',
+                    version=f'%(prog)s {importlib.metadata.version("ergoskel_cli")}')
     sub = ap.add_subparsers(dest='command', required=True)
 
-    p = sub.add_parser('replay', help='run the whole graph over a lift bag, in one process')
+    def command(name, help, example):
+        return sub.add_parser(name, help=help, description=help.replace('%%', '%'),
+                              epilog=f'example:\n  {example}',
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+
+    p = command('replay', 'run the whole graph over a lift bag, in one process',
+                'ergoskel replay bags/stoop_10kg -o out/stoop --params my.yaml')
     p.add_argument('bag', help='rosbag2 MCAP bag folder (or its .mcap file)')
-    p.add_argument('--out', required=True, help='output folder; must not exist or be empty')
+    p.add_argument('-o', '--out', required=True, help='output folder; must not exist or be empty')
     p.add_argument('--params', help='ROS 2 parameter YAML (the file the nodes read)')
-    p.add_argument('--quiet', action='store_true', help='no progress on stderr')
+    p.add_argument('-q', '--quiet', action='store_true', help='no progress on stderr')
     p.add_argument('--fault', action='append', default=[], metavar='SPEC',
                    help='inject a fault, e.g. dropout:joints@2.0+0.3, nan:insole@2+0.01, '
                         'spike:, saturate:, freeze:, jump:, reorder:, param:pid.kp=10@2, '
                         'estop@3, rearm@5 (repeatable; see ergoskel_runtime/faults.py)')
     p.set_defaults(func=_replay)
 
-    p = sub.add_parser('synth', help='generate a lift trial bag from the sagittal lifter model')
+    p = command('synth', 'generate a lift trial bag from the sagittal lifter model',
+                'ergoskel synth out/squat_20kg --posture squat --load-kg 20')
     p.add_argument('out', help='bag folder to create')
     p.add_argument('--posture', default='stoop',
                    choices=('stoop', 'semi_squat', 'squat', 'weight_shift'))
@@ -190,8 +206,9 @@ def main(argv=None) -> int:
     p.add_argument('--seed', type=int, default=0)
     p.set_defaults(func=_synth)
 
-    p = sub.add_parser('c3d2bag', help='a motion-capture C3D (markers; plates, insole and angle '
-                                       'channels if any) into a lift bag (docs/c3d-import.md)')
+    p = command('c3d2bag', 'a motion-capture C3D (markers; plates, insole and angle channels if '
+                           'any) into a lift bag (docs/c3d-import.md)',
+                'ergoskel c3d2bag trial01.c3d out/trial01')
     p.add_argument('c3d', help='the C3D file (only read)')
     p.add_argument('out', help='bag folder to create')
     p.add_argument('--marker-map', help='YAML {markers: {RSHO: label, ...}, analogs: '
@@ -215,37 +232,42 @@ def main(argv=None) -> int:
                                     'the virtual insole')
     p.set_defaults(func=_c3d2bag)
 
-    p = sub.add_parser('library', help='regenerate the bundled trial library bit for bit')
+    p = command('library', 'regenerate the bundled trial library bit for bit',
+                'ergoskel library bags/')
     p.add_argument('folder', help='where to write the trials (bags/ for the bundled set)')
     p.set_defaults(func=_library)
 
-    p = sub.add_parser('calibrate', help='fit the insole constants and the HD regression; '
-                                         'write a parameter file')
+    p = command('calibrate', 'fit the insole constants and the HD regression; write a '
+                             'parameter file',
+                'ergoskel calibrate --sweep bags/sensor_sweep --weight-shift bags/weight_shift '
+                '--lifts bags/stoop_10kg bags/squat_15kg -o calibrated.yaml')
     p.add_argument('--sweep', help='sensor-sweep bag: the voltage-to-force polynomials')
     p.add_argument('--weight-shift', help='weight-shift bag: the force offset and COP weights')
     p.add_argument('--lifts', nargs='*', default=[], help='lift bags: the HD regression')
     p.add_argument('--order', type=int, default=4, choices=(3, 4),
                    help='polynomial order of the sensor curves (default 4)')
     p.add_argument('--params', help='base parameter file (default: the defaults)')
-    p.add_argument('--out', required=True, help='parameter file to write (must not exist)')
+    p.add_argument('-o', '--out', required=True, help='parameter file to write (must not exist)')
     p.set_defaults(func=_calibrate)
 
-    p = sub.add_parser('validate', help='insole force, COP and HD against force plate and '
-                                        'motion capture: Bland-Altman, Spearman, RMSE')
+    p = command('validate', 'insole force, COP and HD against force plate and motion capture: '
+                            'Bland-Altman, Spearman, RMSE',
+                'ergoskel validate bags/semi_squat_5kg -o out/validation --params calibrated.yaml')
     p.add_argument('bags', nargs='*', help='held-out trial bags (default: the lift bags in '
                                            './bags)')
-    p.add_argument('--out', required=True, help='report folder; must not exist or be empty')
+    p.add_argument('-o', '--out', required=True, help='report folder; must not exist or be empty')
     p.add_argument('--params', help='ROS 2 parameter YAML (e.g. from ergoskel calibrate)')
     p.set_defaults(func=_validate)
 
-    p = sub.add_parser('experiments', help="the seed's experiments: every lift at 25-100 %% "
-                                           'assist, a table and figures')
+    p = command('experiments', "the seed's experiments: every lift at 25-100 %% assist, a table "
+                               'and figures', 'ergoskel experiments -o out/experiments')
     p.add_argument('bags', nargs='*', help='lift bags (default: the lift bags in ./bags)')
-    p.add_argument('--out', required=True, help='report folder; must not exist or be empty')
+    p.add_argument('-o', '--out', required=True, help='report folder; must not exist or be empty')
     p.add_argument('--params', help='ROS 2 parameter YAML')
     p.set_defaults(func=_experiments)
 
-    p = sub.add_parser('compare', help='compare a recording of the graph with a replay output bag')
+    p = command('compare', 'compare a recording of the graph with a replay output bag',
+                'ergoskel compare out/live out/stoop/bag')
     p.add_argument('recording', help='bag recorded from the live graph (ros2 bag record)')
     p.add_argument('reference', help='output bag of ergoskel replay on the same input')
     p.add_argument('--tolerance', type=float, default=1e-9,
@@ -253,21 +275,31 @@ def main(argv=None) -> int:
                         'replay, so any difference is an ordering bug (default 1e-9)')
     p.set_defaults(func=_compare)
 
-    p = sub.add_parser('fault-sweep', help='replay bags with every fault and check every '
-                                           'safety guarantee on every sample')
+    p = command('fault-sweep', 'replay bags with every fault and check every safety guarantee '
+                               'on every sample', 'ergoskel fault-sweep bags/stoop_10kg')
     p.add_argument('bags', nargs='*', help='bag folders (default: the lift bags in ./bags)')
     p.add_argument('--params', help='ROS 2 parameter YAML (the file the nodes read)')
     p.set_defaults(func=_fault_sweep)
 
-    p = sub.add_parser('params', help='print every parameter with its default, unit and range')
+    p = command('params', 'print every parameter with its default, unit and range',
+                'ergoskel params > my.yaml')
     p.add_argument('--markdown', action='store_true', help='as Markdown tables, not YAML')
     p.set_defaults(func=_params)
 
-    args = ap.parse_args(argv)
+    return ap
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
     try:
         return args.func(args)
     except (BagError, ParamError, ValueError) as exc:  # FaultError is a ValueError
         print(f'\nergoskel: error: {" ".join(str(exc).split())}', file=sys.stderr)  # one line
+        return 2
+    except ModuleNotFoundError as exc:
+        if exc.name not in EXTRAS:
+            raise
+        print(f'ergoskel: {EXTRAS[exc.name]}', file=sys.stderr)
         return 2
 
 

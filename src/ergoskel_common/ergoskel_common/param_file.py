@@ -115,7 +115,8 @@ def _strtod(text: str) -> float | None:
     return -value if sign == '-' else value
 
 
-def scalar(text: str, style: str | None = None, tag: str | None = None) -> bool | int | float | str:
+def scalar(text: str, style: str | None = None,
+           tag: str | None = None) -> bool | int | float | str:
     """One YAML scalar as rcl types it: bool, int (int64), float (double) or str.
 
     ``style`` is the scalar's quoting (``"'"``, ``'"'``, ``'|'``, ``'>'`` or
@@ -201,7 +202,8 @@ def _valid_node_name(name: str) -> str | None:
         if token == '':
             return 'it contains a repeated forward slash'
         if token not in ('*', '**') and not _NAME_TOKEN.fullmatch(token):
-            return f'namespace token {token!r} is not alphanumerics or _ (not starting with a digit)'
+            return (f'namespace token {token!r} is not alphanumerics or _ (not starting with '
+                    f'a digit)')
     if node not in ('*', '**') and not (_NAME_TOKEN.fullmatch(node) and len(node) <= 255):
         return f'node name {node!r} is not alphanumerics or _ (not starting with a digit)'
     return None
@@ -298,6 +300,8 @@ def _entries(path: Path) -> dict[str, dict[str, tuple[Any, int]]]:
     except yaml.YAMLError as exc:
         raise ParamError(f'{path}: parameter file is not valid YAML: '
                          f'{str(exc).splitlines()[0]}') from None
+    except RecursionError:
+        raise ParamError(f'{path}: parameter file nests lists or mappings too deeply') from None
     finally:
         loader.dispose()
     return entries
@@ -358,7 +362,8 @@ def load_nodes(path: str | Path, classes: Mapping[str, type]) -> tuple[dict[str,
             default = list(info.default) if isinstance(info.default, tuple) else info.default
             expected = ros_type(default)
             if ros_type(value) != expected:
-                raise ParamError(f'{path}: line {line}: /{node}: {type_error(name, value, expected)}')
+                raise ParamError(f'{path}: line {line}: /{node}: '
+                                 f'{type_error(name, value, expected)}')
             values[name] = tuple(value) if isinstance(value, list) else value
             given.add(f'{node}.{name}')
         try:

@@ -177,7 +177,8 @@ def read_text(path: Path, what: str, error: type[Exception]) -> str:
         bom = 2 if utf16 else 3 if data.startswith(codecs.BOM_UTF8) else 0
         start = bom + len(text[:bad.start()].encode('utf-16-le' if utf16 else 'utf-8'))
         char = bad.group()
-        what_char = f'byte 0x{ord(char):02x}' if ord(char) < 0x80 else f'character U+{ord(char):04X}'
+        what_char = (f'byte 0x{ord(char):02x}' if ord(char) < 0x80
+                     else f'character U+{ord(char):04X}')
         raise error(f'{path}: {what} is not a text file ({what_char} at offset {start})')
     return text
 

@@ -91,8 +91,8 @@ def test_scalars_are_typed_as_rcl_types_them_with_the_c_library():
     alphabet = '0123456789+-.eExXpPaAfFinINtyYs_ '
     generated = [''.join(rng.choice(alphabet) for _ in range(rng.randint(1, 8)))
                  for _ in range(3000)]
-    generated += [f'{rng.choice("+-")}{rng.random():.{rng.randint(1, 20)}g}e{rng.randint(-330, 330)}'
-                  for _ in range(2000)]
+    generated += [f'{rng.choice("+-")}{rng.random():.{rng.randint(1, 20)}g}'
+                  f'e{rng.randint(-330, 330)}' for _ in range(2000)]
     differ = [(t, scalar(t), rcl_get_value(t)) for t in TRICKY + generated
               if not _same(scalar(t), rcl_get_value(t))]
     assert differ == []
@@ -117,8 +117,7 @@ def test_scalars_are_typed_as_rcl_types_them_with_the_c_library():
     ('5\n', '|', None, '5\n'),            # a literal block keeps its newline: a string
 ])
 def test_hand_worked_scalars(text, style, tag, want):
-    got = scalar(text, style, tag)
-    assert _same(got, want) if not (isinstance(want, float) and math.isnan(want)) else math.isnan(got)
+    assert _same(scalar(text, style, tag), want)
 
 
 def _file(tmp_path, text, name='p.yaml'):
@@ -210,7 +209,8 @@ def test_integer_lists_and_float_counts_are_refused_too(tmp_path):
 
 def test_exponents_infinities_and_wildcards_reach_the_nodes(tmp_path):
     f = _file(tmp_path, '/**:\n  ros__parameters:\n    period_s: 2e-3\n'
-                        'pid:\n  ros__parameters:\n    kp: 5e-1\n    w: [0x1p-1, 3.]\n    n: 010\n')
+                        'pid:\n  ros__parameters:\n    kp: 5e-1\n    w: [0x1p-1, 3.]\n'
+                        '    n: 010\n')
     configs, given = load_nodes(f, NODES)
     assert configs == {'pid': Gains(kp=0.5, n=8, w=(0.5, 3.0), period_s=0.002),
                        'motor': Motor(period_s=0.002)}
@@ -224,7 +224,8 @@ def test_a_later_wildcard_overrides_an_earlier_node_entry(tmp_path):
 
 
 @pytest.mark.parametrize('text, words', [
-    ('cop:\n  ros__parameters:\n    kp: 1.0\n', 'no node is called /cop; the nodes are /pid, /motor'),
+    ('cop:\n  ros__parameters:\n    kp: 1.0\n',
+     'no node is called /cop; the nodes are /pid, /motor'),
     ('pid:\n  ros__parameters:\n    kpp: 1.0\n', "line 3: /pid has no parameter 'kpp'; its "
                                                  'parameters: kp, n, w, period_s'),
     ('/**:\n  ros__parameters:\n    kpp: 1.0\n', "/** has no parameter 'kpp'"),

@@ -1,0 +1,49 @@
+"""The command line's manners: version, short flags, an example per subcommand that parses,
+and one line, not a traceback, where an optional dependency is missing."""
+
+import importlib.metadata
+import shlex
+import sys
+
+import pytest
+
+from ergoskel_cli.cli import main, parser
+
+
+def _subcommands():
+    sub = next(a for a in parser()._actions if a.dest == 'command')
+    return sub.choices
+
+
+def test_version_is_the_installed_distributions(capsys):
+    with pytest.raises(SystemExit) as done:
+        main(['--version'])
+    assert done.value.code == 0
+    assert capsys.readouterr().out == f'ergoskel {importlib.metadata.version("ergoskel_cli")}\n'
+
+
+@pytest.mark.parametrize('name', sorted(_subcommands()))
+def test_every_subcommand_shows_an_example_that_parses(name):
+    sub = _subcommands()[name]
+    help_text = sub.format_help()
+    assert '\nexample:\n  ergoskel ' in help_text
+    example = help_text.split('\nexample:\n  ', 1)[1].strip().split(' > ')[0]  # no shell
+    args = parser().parse_args(shlex.split(example)[1:])
+    assert args.command == name
+
+
+def test_short_flags():
+    args = parser().parse_args(['replay', 'bags/stoop_10kg', '-o', 'out', '-q'])
+    assert (args.out, args.quiet) == ('out', True)
+    for command in ('calibrate', 'validate', 'experiments'):
+        assert parser().parse_args([command, '-o', 'x']).out == 'x'
+
+
+def test_c3d_import_without_ezc3d_is_one_line_and_exit_2(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, 'ezc3d', None)  # what `import ezc3d` meets when absent
+    c3d = tmp_path / 'trial.c3d'
+    c3d.write_bytes(b'\x02\x50' + bytes(510))
+    assert main(['c3d2bag', str(c3d), str(tmp_path / 'out')]) == 2
+    captured = capsys.readouterr()
+    assert captured.err == 'ergoskel: C3D import needs ezc3d: pip install ezc3d\n'
+    assert captured.out == '' and not (tmp_path / 'out').exists()

@@ -17,6 +17,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
 
+  <!-- mcap (the tests' independent bag reader) has no rosdep key: pip install mcap -->
   <test_depend>python3-pytest</test_depend>
   <test_depend>ergoskel_trials</test_depend>
   <test_depend>ergoskel_safety_proof</test_depend>

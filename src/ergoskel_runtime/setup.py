@@ -11,7 +11,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['setuptools', 'numpy', 'matplotlib', 'PyYAML', 'rosbags'],
-    extras_require={'test': ['pytest']},
+    extras_require={'test': ['pytest', 'mcap']},  # mcap: an independent reader
     zip_safe=True,
     maintainer='ergoskel developers',
     maintainer_email='dev@ergoskel.org',

@@ -1,0 +1,130 @@
+"""Every import in src/ is declared by the package that makes it.
+
+Package code: ergoskel and ROS packages in package.xml (exec_depend or
+depend); third-party distributions in setup.py install_requires or an extra,
+and in package.xml under their rosdep key where one exists. Tests: the same,
+with test_depend and the 'test' extra allowed. requirements.txt holds every
+third-party distribution any package declares.
+"""
+
+import ast
+import importlib.metadata
+import re
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+
+SRC = Path(__file__).resolve().parents[2]
+REPO = SRC.parent
+PACKAGES = sorted(p.name for p in SRC.iterdir() if (p / 'package.xml').exists())
+
+# Import name -> (PyPI distribution, rosdep key or None). The keys are those of
+# ros/rosdistro rosdep/python.yaml; ezc3d and mcap have none (pip only).
+THIRD_PARTY = {
+    'numpy': ('numpy', 'python3-numpy'),
+    'scipy': ('scipy', 'python3-scipy'),
+    'matplotlib': ('matplotlib', 'python3-matplotlib'),
+    'yaml': ('PyYAML', 'python3-yaml'),
+    'control': ('control', 'python-control-pip'),
+    'rosbags': ('rosbags', 'python3-rosbags-pip'),
+    'pytest': ('pytest', 'python3-pytest'),
+    'ezc3d': ('ezc3d', None),
+    'mcap': ('mcap', None),
+}
+
+
+def _norm(name: str) -> str:
+    return re.sub(r'[-_.]+', '-', name).lower()
+
+
+def _dist(requirement: str) -> str:
+    return _norm(re.split(r'[<>=!~;\[ ]', requirement, maxsplit=1)[0])
+
+
+def _imports(path: Path) -> set[str]:
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            names |= {a.name.split('.')[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.level == 0:
+            names.add(node.module.split('.')[0])
+    return names
+
+
+def _setup_declares(pkg: str) -> tuple[set[str], dict[str, set[str]]]:
+    """install_requires and extras_require of the package's setup.py, as distribution names."""
+    tree = ast.parse((SRC / pkg / 'setup.py').read_text())
+    call = next(n for n in ast.walk(tree) if isinstance(n, ast.Call)
+                and getattr(n.func, 'id', '') == 'setup')
+    kw = {k.arg: ast.literal_eval(k.value) for k in call.keywords
+          if k.arg in ('install_requires', 'extras_require')}
+    return ({_dist(r) for r in kw.get('install_requires', [])},
+            {e: {_dist(r) for r in reqs} for e, reqs in kw.get('extras_require', {}).items()})
+
+
+def _xml_declares(pkg: str) -> tuple[set[str], set[str]]:
+    """The package.xml keys a package runs with, and those its tests add."""
+    root = ET.parse(SRC / pkg / 'package.xml').getroot()
+    run = {e.text.strip() for tag in ('exec_depend', 'depend') for e in root.iter(tag)}
+    return run, {e.text.strip() for e in root.iter('test_depend')}
+
+
+def _sources(pkg: str):
+    """(file, is_test, local module names) for every Python file but setup.py."""
+    for path in sorted((SRC / pkg).rglob('*.py')):
+        rel = path.relative_to(SRC / pkg)
+        if rel.parts[0] == 'setup.py' or rel.parts[0].endswith('.egg-info'):
+            continue
+        local = {p.stem for p in path.parent.glob('*.py')}
+        yield path, rel.parts[0] == 'test', local
+
+
+@pytest.mark.parametrize('pkg', PACKAGES)
+def test_every_import_is_declared(pkg):
+    requires, extras = _setup_declares(pkg)
+    # Code may rely on an extra it reports missing (ergoskel_cli.cli.EXTRAS); tests on any.
+    code_pip = requires.union(*(v for k, v in extras.items() if k != 'test'))
+    test_pip = requires.union(*extras.values())
+    run_xml, test_xml = _xml_declares(pkg)
+    missing = []
+    for path, is_test, local in _sources(pkg):
+        for name in sorted(_imports(path) - set(sys.stdlib_module_names) - local - {pkg}):
+            where = f'{path.relative_to(SRC)} imports {name}'
+            xml_ok = run_xml | test_xml if is_test else run_xml
+            if name in THIRD_PARTY:
+                dist, key = THIRD_PARTY[name]
+                if _norm(dist) not in (test_pip if is_test else code_pip):
+                    missing.append(f'{where}: {dist} is not in install_requires or an extra')
+                # Code an extra serves need not be installed by rosdep; a required one must.
+                needed_xml = key is not None and (_norm(dist) in requires or is_test)
+                if needed_xml and key not in xml_ok:
+                    missing.append(f'{where}: package.xml lacks {key}')
+            elif name not in xml_ok:  # an ergoskel or ROS package: package.xml names it
+                missing.append(f'{where}: package.xml lacks {name}')
+    assert not missing, '\n'.join(missing)
+
+
+def test_the_import_table_names_the_installed_distributions():
+    installed = importlib.metadata.packages_distributions()
+    for name, (dist, _) in THIRD_PARTY.items():
+        if name in installed:
+            assert _norm(dist) in {_norm(d) for d in installed[name]}, name
+
+
+def test_requirements_txt_holds_every_declared_distribution():
+    listed = {_dist(line) for line in (REPO / 'requirements.txt').read_text().splitlines()
+              if line.strip() and not line.startswith('#')}
+    declared = set()
+    for pkg in PACKAGES:
+        requires, extras = _setup_declares(pkg)
+        declared |= requires.union(*extras.values())
+    assert declared - listed - {'setuptools'} == set()
+
+
+def test_a_package_xml_key_without_a_rosdep_entry_is_never_used():
+    pip_only = {dist for dist, key in THIRD_PARTY.values() if key is None}
+    for pkg in PACKAGES:
+        run_xml, test_xml = _xml_declares(pkg)
+        assert not (run_xml | test_xml) & (pip_only | {f'python3-{d}' for d in pip_only}), pkg

@@ -7,6 +7,7 @@ package_name = 'ergoskel_bringup'
 setup(
     name=package_name,
     version='0.1.0',
+    package_dir={'': '.'},  # flat layout, declared: pip -e puts this folder on sys.path
     packages=[package_name],
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),

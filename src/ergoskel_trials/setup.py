@@ -5,6 +5,7 @@ package_name = 'ergoskel_trials'
 setup(
     name=package_name,
     version='0.1.0',
+    package_dir={'': '.'},  # flat layout, declared: pip -e puts this folder on sys.path
     packages=find_packages(exclude=['test']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),

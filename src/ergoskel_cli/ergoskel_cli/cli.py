@@ -12,6 +12,13 @@ from ergoskel_common.params import ParamError
 from ergoskel_runtime.bagio import BagError, print_progress
 
 
+def _note_replaced(params, names, why: str) -> None:
+    """One line naming the parameters the file sets that this command replaces, and why."""
+    hit = sorted(set(names) & params.given)
+    if hit:
+        print(f'ergoskel: note: {params.source}: {", ".join(hit)} replaced {why}', file=sys.stderr)
+
+
 def _replay(args) -> int:
     from ergoskel_runtime.faults import FaultSpec
     from ergoskel_runtime.graph import GraphParams
@@ -90,8 +97,10 @@ def _calibrate(args) -> int:
     out = Path(args.out)
     if out.exists():
         raise BagError(f'{out}: exists; calibrate writes a new parameter file')
-    params, fit = calibrate(args.sweep, args.weight_shift, args.lifts,
-                            GraphParams.from_yaml(args.params), args.order)
+    base = GraphParams.from_yaml(args.params)
+    params, fit = calibrate(args.sweep, args.weight_shift, args.lifts, base, args.order)
+    _note_replaced(base, [n for n in base.given if _value(params, n) != _value(base, n)],
+                   'by the fit')
     print(format_report(fit))
     made = ('Made by `ergoskel calibrate` from ' + ', '.join(
         str(b) for b in [args.sweep, args.weight_shift, *args.lifts] if b))
@@ -100,6 +109,11 @@ def _calibrate(args) -> int:
     tmp.replace(out)
     print(f'wrote {out}')
     return 0
+
+
+def _value(params, name: str):
+    node, _, field = name.partition('.')
+    return getattr(getattr(params, node), field)
 
 
 def _lift_bags(given) -> list[Path]:
@@ -123,10 +137,13 @@ def _validate(args) -> int:
 
 
 def _experiments(args) -> int:
-    from ergoskel_lab.experiments import experiments
+    from ergoskel_lab.experiments import ASSISTS, experiments
     from ergoskel_runtime.graph import GraphParams
 
-    rows = experiments(_lift_bags(args.bags), args.out, GraphParams.from_yaml(args.params))
+    params = GraphParams.from_yaml(args.params)
+    _note_replaced(params, ['required_torque.assist_percent'],
+                   f'by each of {", ".join(f"{a:g}" for a in ASSISTS)} % in turn')
+    rows = experiments(_lift_bags(args.bags), args.out, params)
     for r in rows:
         print(f'{r.bag:<16} {r.assist_percent:5.0f} %  command peak '
               f'{r.peak_command_torque_nm:5.1f} N.m  RMSE {r.tracking_rmse_nm:.3f} N.m  '

@@ -4,6 +4,7 @@ and one line, not a traceback, where an optional dependency is missing."""
 import importlib.metadata
 import shlex
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -47,3 +48,16 @@ def test_c3d_import_without_ezc3d_is_one_line_and_exit_2(tmp_path, monkeypatch, 
     captured = capsys.readouterr()
     assert captured.err == 'ergoskel: C3D import needs ezc3d: pip install ezc3d\n'
     assert captured.out == '' and not (tmp_path / 'out').exists()
+
+
+def test_a_parameter_the_file_sets_and_calibrate_refits_is_named(tmp_path, capsys):
+    bags = Path(__file__).resolve().parents[3] / 'bags'
+    f = tmp_path / 'base.yaml'
+    f.write_text('cop:\n  ros__parameters:\n    weights: [1.0, 1.0, 1.0, 1.0]\n'
+                 '    min_force_n: 20.0\n')
+    out = tmp_path / 'calibrated.yaml'
+    assert main(['calibrate', '--weight-shift', str(bags / 'weight_shift'), '--params', str(f),
+                 '-o', str(out)]) == 0
+    # The weight shift refits the COP weights (and the force offset, which the file leaves out).
+    assert capsys.readouterr().err == f'ergoskel: note: {f}: cop.weights replaced by the fit\n'
+    assert out.exists()

@@ -17,7 +17,7 @@ from ergoskel_common.params import ParamError
 from . import topics as T
 from .bagio import BagError, Progress, atomic_dir, read_topics, write_bag
 from .graph import GraphParams, output_streams, run
-from .report import diagnostics, figures, summarize
+from .report import diagnostics, figures, strict_numbers, summarize
 
 
 def check_inputs(bag: Path, inputs: dict) -> float:
@@ -46,7 +46,8 @@ def replay(bag: str | Path, out: str | Path, params: GraphParams | None = None,
     """Run the graph over ``bag`` and write the output bag, summary and figures to ``out``.
 
     ``faults`` (:class:`ergoskel_runtime.faults.FaultSpec`) are injected into
-    the decoded inputs, which the bag on disk never sees. Returns the summary.
+    the decoded inputs, which the bag on disk never sees. Returns the summary as written
+    (null, that is None, where a number is undefined).
     Raises :class:`BagError` (or ``ParamError``) with the file and the
     problem; ``out`` is then left as it was.
     """
@@ -122,7 +123,7 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
     sig = run(sensed, params, schedule, plant_joints=inputs[T.JOINT_STATES.name])
     if sig['stamp_ns'].size == 0:
         raise BagError(f'{bag}: no insole sample comes after the first joint state')
-    summary = summarize(sig, params)
+    summary = strict_numbers(summarize(sig, params), sig)
     summary['faults_injected'] = [f.text for f in faults]
     summary['input_provenance'] = input_provenance(bag)
     with atomic_dir(out) as tmp, _beside() as pool:
@@ -134,6 +135,6 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
                                                 diagnostics(sig), progress)
         summary['figures'] = [p.name for p in drawn.result()] if drawn else []
         summary['input_bag'] = str(bag)
-        # allow_nan=False: bare NaN is not JSON; summarize() has made every such number null.
+        # allow_nan=False: bare NaN is not JSON; strict_numbers() has made every such one null.
         (tmp / 'summary.json').write_text(json.dumps(summary, indent=2, allow_nan=False) + '\n')
     return summary, sig, inputs

@@ -59,18 +59,13 @@ def strict_numbers(summary: dict, sig: dict) -> dict:
 
 
 def summarize(sig: dict, params) -> dict:
-    """The summary.json of a replay (SI units, named in each key); a number the run leaves
-    undefined is None, with the reason in ``KEY_why``."""
-    with np.errstate(invalid='ignore', divide='ignore'):
-        return strict_numbers(_numbers(sig, params), sig)
-
-
-def _numbers(sig: dict, params) -> dict:
+    """The summary numbers of a run (SI units, named in each key); NaN where a number is
+    undefined (:func:`strict_numbers` makes them summary.json's nulls)."""
     t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
     real = sig['real']
     err = (sig['command_torque_nm'] - sig['joint_torque_nm'])[real]
     bcf0, bcf1 = sig['bcf_n'], sig['bcf_assisted_n']
-    dt = float(np.median(np.diff(sig['stamp_ns']))) * 1e-9 if t.size > 1 else float('nan')
+    dt = float(np.median(np.diff(sig['stamp_ns']))) * 1e-9 if t.size > 1 else math.nan
     return {
         'samples': int(np.count_nonzero(real)),
         'watchdog_ticks': int(t.size - np.count_nonzero(real)),

@@ -48,3 +48,13 @@ def test_refused_values_name_the_parameter(values, words):
     with pytest.raises(ParamError) as err:
         build(Demo, values)
     assert words in str(err.value)
+
+
+def test_a_binary_yaml_file_is_named_not_a_codec_error(tmp_path):
+    from ergoskel_common.params import read_yaml
+    f = tmp_path / 'labels.yaml'
+    f.write_bytes(b'markers:\n  RSHO: \xc3\x28\n')
+    with pytest.raises(ValueError) as err:
+        read_yaml(f, 'label map', ValueError)
+    assert str(err.value) == (f'{f}: label map is not a text file (byte 0xc3 at offset 16: '
+                              'not UTF-8)')

@@ -56,5 +56,5 @@ def test_a_binary_yaml_file_is_named_not_a_codec_error(tmp_path):
     f.write_bytes(b'markers:\n  RSHO: \xc3\x28\n')
     with pytest.raises(ValueError) as err:
         read_yaml(f, 'label map', ValueError)
-    assert str(err.value) == (f'{f}: label map is not a text file (byte 0xc3 at offset 16: '
+    assert str(err.value) == (f'{f}: label map is not a text file (byte 0xc3 at offset 17: '
                               'not UTF-8)')

@@ -236,8 +236,8 @@ class _Reader:
                 why = _valid_node_name(node_name)
                 if why:
                     self.fail(k, f'invalid node name {node_name!r}: {why}')
-                params = self.entries.setdefault(node_name if node_name.startswith('/')
-                                                 else '/' + node_name, {})
+                # Keyed as written: rcl keeps 'pid' and '/pid' apart, in first-seen order.
+                params = self.entries.setdefault(node_name, {})
                 if isinstance(v, MappingNode):
                     self.params(v, '', params)
                 elif not (isinstance(v, SequenceNode) and not v.value):
@@ -314,8 +314,14 @@ def load_yaml(path: str | Path) -> dict[str, dict[str, Any]]:
     nested parameter mappings become dotted names. A file rcl refuses raises
     :class:`ParamError` naming the file and the line.
     """
-    return {node: {name: v for name, (v, _) in params.items()}
-            for node, params in _entries(Path(path)).items()}
+    out: dict[str, dict[str, Any]] = {}
+    for node, params in _entries(Path(path)).items():
+        out.setdefault(_absolute(node), {}).update({name: v for name, (v, _) in params.items()})
+    return out
+
+
+def _absolute(node: str) -> str:
+    return node if node.startswith('/') else '/' + node  # as rclpy makes it
 
 
 def matches(entry: str, fqn: str) -> bool:
@@ -341,7 +347,8 @@ def load_nodes(path: str | Path, classes: Mapping[str, type]) -> tuple[dict[str,
                          f'{{name: value}}}} blocks)')
     declared = {node: {i.name: i for i in infos(cls)} for node, cls in classes.items()}
     merged: dict[str, dict[str, tuple[Any, int]]] = {node: {} for node in classes}
-    for entry, params in entries.items():
+    for written, params in entries.items():
+        entry = _absolute(written)
         targets = [node for node in classes if matches(entry, '/' + node)]
         if not targets:
             raise ParamError(f'{path}: no node is called {entry}; the nodes are '

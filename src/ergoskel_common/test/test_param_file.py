@@ -223,6 +223,13 @@ def test_a_later_wildcard_overrides_an_earlier_node_entry(tmp_path):
     assert load_nodes(f, NODES)[0]['pid'].period_s == 0.004
 
 
+def test_pid_and_slash_pid_are_two_entries_in_file_order_as_in_rcl(tmp_path):
+    f = _file(tmp_path, '/pid:\n  ros__parameters:\n    kp: 1.0\n'
+                        '/**:\n  ros__parameters:\n    kp: 2.0\n'
+                        'pid:\n  ros__parameters:\n    kp: 3.0\n')
+    assert load_nodes(f, NODES)[0]['pid'].kp == 3.0
+
+
 @pytest.mark.parametrize('text, words', [
     ('cop:\n  ros__parameters:\n    kp: 1.0\n',
      'no node is called /cop; the nodes are /pid, /motor'),

@@ -132,6 +132,8 @@ AGREE = [
     '/**:\n  ros__parameters:\n    period_s: 0.004\n'
     'pid:\n  ros__parameters:\n    period_s: 0.002\n',
     '/*:\n  ros__parameters:\n    kp: 0.3\n',
+    '/pid:\n  ros__parameters:\n    kp: 1.0\n/**:\n  ros__parameters:\n    kp: 2.0\n'
+    'pid:\n  ros__parameters:\n    kp: 3.0\n',
     'pid:\n  ros__parameters:\n    kp: 0.1\n---\npid:\n  ros__parameters:\n    kp: 0.7\n',
 ]
 ROS_IGNORES = [

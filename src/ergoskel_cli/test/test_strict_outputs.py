@@ -1,10 +1,18 @@
 """summary.json is strict JSON, and a run names what it would otherwise silently replace."""
 
 import json
+from pathlib import Path
 
 import pytest
 
 from ergoskel_cli.cli import main
+
+STOOP_BAG = Path(__file__).resolve().parents[3] / 'bags' / 'stoop_10kg'
+
+
+@pytest.fixture
+def stoop_bag():
+    return STOOP_BAG
 
 
 def _no_bare_constants(text):

@@ -26,7 +26,7 @@ from ergoskel_runtime import topics as T
 from ergoskel_runtime.bagio import atomic_dir, read_topics
 from ergoskel_runtime.graph import GraphParams, run
 from ergoskel_runtime.replay import at_bag_rate, check_inputs
-from ergoskel_runtime.report import pyplot, summarize, torque_figure
+from ergoskel_runtime.report import pyplot, strict_numbers, summarize, torque_figure
 
 ASSISTS = (25.0, 50.0, 75.0, 100.0)
 
@@ -146,6 +146,8 @@ def experiments(bags: Sequence[str | Path], out_dir: str | Path,
     with atomic_dir(Path(out_dir)) as tmp:
         pngs = _plots(tmp, runs, rows)
         (tmp / 'experiments.md').write_text(_report(rows, pngs))
-        (tmp / 'experiments.json').write_text(
-            json.dumps([dataclasses.asdict(r) for r in rows], indent=2) + '\n')
+        # Strict JSON: a NaN number becomes null with the reason beside it.
+        table = [strict_numbers(dataclasses.asdict(r), runs[r.bag][r.assist_percent])
+                 for r in rows]
+        (tmp / 'experiments.json').write_text(json.dumps(table, indent=2, allow_nan=False) + '\n')
     return rows

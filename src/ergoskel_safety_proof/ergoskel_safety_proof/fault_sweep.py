@@ -34,7 +34,7 @@ from ergoskel_runtime.align import held
 from ergoskel_runtime.bagio import read_topics
 from ergoskel_runtime.faults import FaultSpec
 from ergoskel_runtime.graph import GraphParams
-from ergoskel_runtime.replay import replay_signals
+from ergoskel_runtime.replay import at_bag_rate, check_inputs, replay_signals
 
 # Fault start times are relative to the peak of the motor command, where the
 # current is largest and stopping matters most.
@@ -150,7 +150,7 @@ def plan(bag: Path, params: GraphParams) -> list[tuple[str, ...]]:
     """The fault sets tried on one bag, timed from its own command peak."""
     from ergoskel_runtime.graph import run
     inputs = read_topics(bag, T.REQUIRED_INPUTS)
-    sig = run(inputs, params.with_sample_period(0.001))
+    sig = run(inputs, at_bag_rate(params, bag, check_inputs(bag, inputs)))  # not 1 kHz always
     t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
     tp = float(t[int(np.argmax(sig['command_torque_nm']))])
     fmt = {'t': f'{tp:.3f}', 't0': f'{max(tp - 0.5, 0.0):.3f}', 't1': f'{tp + 0.5:.3f}'}

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib.metadata
+import importlib.util
 import sys
 from pathlib import Path
 
@@ -56,6 +57,8 @@ def _synth(args) -> int:
 
 
 def _c3d2bag(args) -> int:
+    if importlib.util.find_spec('ezc3d') is None:  # else only the reading child would notice
+        raise ModuleNotFoundError("No module named 'ezc3d'", name='ezc3d')
     from ergoskel_trials.c3d import convert, load_map
 
     maps = load_map(args.marker_map) if args.marker_map else {}
@@ -180,7 +183,7 @@ def _params(args) -> int:
     return 0
 
 
-# Modules some commands import that a package declares as an extra, not a requirement:
+# Modules some commands need that a plain install may lack (ezc3d has no rosdep key):
 # their absence is one line saying how to install them.
 EXTRAS = {'ezc3d': 'C3D import needs ezc3d: pip install ezc3d'}
 

@@ -146,7 +146,7 @@ def _experiments(args) -> int:
     params = GraphParams.from_yaml(args.params)
     _note_replaced(params, ['required_torque.assist_percent'],
                    f'by each of {", ".join(f"{a:g}" for a in ASSISTS)} % in turn')
-    rows = experiments(_lift_bags(args.bags), args.out, params)
+    rows = experiments(_lift_bags(args.bags), args.out, params, args.jobs, args.scheduler)
     for r in rows:
         print(f'{r.bag:<16} {r.assist_percent:5.0f} %  command peak '
               f'{r.peak_command_torque_nm:5.1f} N.m  RMSE {r.tracking_rmse_nm:.3f} N.m  '
@@ -171,9 +171,18 @@ def _fault_sweep(args) -> int:
     from ergoskel_runtime.graph import GraphParams
 
     bags = _lift_bags(args.bags)
-    results = sweep(bags, GraphParams.from_yaml(args.params))
+    results = sweep(bags, GraphParams.from_yaml(args.params), args.jobs, args.scheduler)
     print(format_table(results))
     return 1 if any(r.violations for r in results) else 0
+
+
+def _sweep_options(p) -> None:
+    """Where a sweep's runs go: ergoskel_runtime.sweep.Runner."""
+    p.add_argument('--jobs', type=int, metavar='N',
+                   help='worker processes on this machine (default: every core; 1 = serial)')
+    p.add_argument('--scheduler', metavar='tcp://HOST:PORT',
+                   help='send the runs to this dask.distributed scheduler instead; the bags '
+                        'must be at the same path on every worker (docs/sweeps.md)')
 
 
 def _params(args) -> int:
@@ -284,6 +293,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('bags', nargs='*', help='lift bags (default: the lift bags in ./bags)')
     p.add_argument('-o', '--out', required=True, help='report folder; must not exist or be empty')
     p.add_argument('--params', help='ROS 2 parameter YAML')
+    _sweep_options(p)
     p.set_defaults(func=_experiments)
 
     p = command('compare', 'compare a recording of the graph with a replay output bag',
@@ -299,6 +309,7 @@ def parser() -> argparse.ArgumentParser:
                                'on every sample', 'ergoskel fault-sweep bags/stoop_10kg')
     p.add_argument('bags', nargs='*', help='bag folders (default: the lift bags in ./bags)')
     p.add_argument('--params', help='ROS 2 parameter YAML (the file the nodes read)')
+    _sweep_options(p)
     p.set_defaults(func=_fault_sweep)
 
     p = command('params', 'print every parameter with its default, unit and range',

@@ -22,11 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ergoskel_runtime import topics as T
-from ergoskel_runtime.bagio import atomic_dir, read_topics
+from ergoskel_runtime.bagio import atomic_dir
 from ergoskel_runtime.graph import GraphParams, run
-from ergoskel_runtime.replay import at_bag_rate, check_inputs
+from ergoskel_runtime.replay import PLOTTED, at_bag_rate
 from ergoskel_runtime.report import pyplot, strict_numbers, summarize, torque_figure
+from ergoskel_runtime.sweep import run_all, trial_inputs
 
 ASSISTS = (25.0, 50.0, 75.0, 100.0)
 
@@ -47,19 +47,17 @@ class Row:
     trips: int
 
 
-def run_bag(bag: Path, params: GraphParams, assists=ASSISTS) -> tuple[list[Row], dict]:
-    """One bag at each assist level: the rows, and the signals of each run by assist."""
-    inputs = read_topics(bag, T.REQUIRED_INPUTS)
-    p0 = at_bag_rate(params, bag, check_inputs(bag, inputs))
-    rows, sigs = [], {}
-    for a in assists:
-        p = p0.updated('required_torque', {'assist_percent': a})
-        sig = run(inputs, p)
-        s = summarize(sig, p)
-        rows.append(Row(bag.name, a, *(s[f.name] for f in dataclasses.fields(Row)[2:-1]),
-                        s['safety']['trips']))
-        sigs[a] = sig
-    return rows, sigs
+def run_one(task: tuple[Path, float, GraphParams]) -> tuple[Row, dict, dict]:
+    """One bag at one assist level: its row, the row as strict JSON (null and the reason
+    where a number is NaN), and the signals the figures draw."""
+    bag, assist, params = task
+    inputs, dt_s = trial_inputs(bag)
+    p = at_bag_rate(params, bag, dt_s).updated('required_torque', {'assist_percent': assist})
+    sig = run(inputs, p)
+    s = summarize(sig, p)
+    row = Row(bag.name, assist, *(s[f.name] for f in dataclasses.fields(Row)[2:-1]),
+              s['safety']['trips'])
+    return row, strict_numbers(dataclasses.asdict(row), sig), {k: sig[k] for k in PLOTTED}
 
 
 def _plots(out: Path, runs: dict[str, dict], rows: list[Row]) -> list[str]:
@@ -135,19 +133,23 @@ def _report(rows: list[Row], pngs: list[str]) -> str:
 
 
 def experiments(bags: Sequence[str | Path], out_dir: str | Path,
-                params: GraphParams | None = None) -> list[Row]:
-    """Run every bag at every assist level; write experiments.md, .json and figures."""
+                params: GraphParams | None = None, jobs: int | None = None,
+                scheduler: str | None = None) -> list[Row]:
+    """Run every bag at every assist level; write experiments.md, .json and figures.
+
+    The runs go out as :func:`ergoskel_runtime.sweep.run_all` sends them
+    (``jobs`` processes, or the Dask ``scheduler``); the table is the same.
+    """
     params = params or GraphParams()
-    rows, runs = [], {}
-    for bag in bags:
-        r, sigs = run_bag(Path(bag), params)
-        rows += r
-        runs[Path(bag).name] = sigs
+    tasks = [(Path(bag).absolute(), a, params) for bag in bags for a in ASSISTS]
+    done = run_all(run_one, tasks, jobs, scheduler, desc='experiments')
+    rows = [row for row, _, _ in done]
+    runs: dict[str, dict] = {}
+    for (bag, a, _), (_, _, sig) in zip(tasks, done):
+        runs.setdefault(bag.name, {})[a] = sig
     with atomic_dir(Path(out_dir)) as tmp:
         pngs = _plots(tmp, runs, rows)
         (tmp / 'experiments.md').write_text(_report(rows, pngs))
-        # Strict JSON: a NaN number becomes null with the reason beside it.
-        table = [strict_numbers(dataclasses.asdict(r), runs[r.bag][r.assist_percent])
-                 for r in rows]
+        table = [strict for _, strict, _ in done]
         (tmp / 'experiments.json').write_text(json.dumps(table, indent=2, allow_nan=False) + '\n')
     return rows

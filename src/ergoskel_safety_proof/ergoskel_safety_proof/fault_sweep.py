@@ -20,9 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
 import tempfile
-from concurrent.futures import ProcessPoolExecutor
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -34,7 +32,8 @@ from ergoskel_runtime.align import held
 from ergoskel_runtime.bagio import read_topics
 from ergoskel_runtime.faults import FaultSpec
 from ergoskel_runtime.graph import GraphParams
-from ergoskel_runtime.replay import at_bag_rate, check_inputs, replay_signals
+from ergoskel_runtime.replay import at_bag_rate, replay_signals
+from ergoskel_runtime.sweep import Runner, trial_inputs
 
 # Fault start times are relative to the peak of the motor command, where the
 # current is largest and stopping matters most.
@@ -146,11 +145,12 @@ def bag_violations(out_dir: Path, sig: dict, params: GraphParams) -> list[str]:
     return problems
 
 
-def plan(bag: Path, params: GraphParams) -> list[tuple[str, ...]]:
+def plan(task: tuple[Path, GraphParams]) -> list[tuple[str, ...]]:
     """The fault sets tried on one bag, timed from its own command peak."""
     from ergoskel_runtime.graph import run
-    inputs = read_topics(bag, T.REQUIRED_INPUTS)
-    sig = run(inputs, at_bag_rate(params, bag, check_inputs(bag, inputs)))  # not 1 kHz always
+    bag, params = task
+    inputs, dt_s = trial_inputs(bag)
+    sig = run(inputs, at_bag_rate(params, bag, dt_s))  # not 1 kHz always
     t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
     tp = float(t[int(np.argmax(sig['command_torque_nm']))])
     fmt = {'t': f'{tp:.3f}', 't0': f'{max(tp - 0.5, 0.0):.3f}', 't1': f'{tp + 0.5:.3f}'}
@@ -175,16 +175,16 @@ def _one_run(task: tuple[Path, tuple[str, ...], GraphParams]) -> RunResult:
     return RunResult(bag.name, texts, int(sig['stamp_ns'].size), found)
 
 
-def sweep(bags: Sequence[Path], params: GraphParams | None = None,
-          workers: int | None = None) -> list[RunResult]:
-    """Every bag with every fault set, the runs spread over ``workers`` processes (all cores)."""
+def sweep(bags: Sequence[Path], params: GraphParams | None = None, jobs: int | None = None,
+          scheduler: str | None = None) -> list[RunResult]:
+    """Every bag with every fault set, run as :class:`ergoskel_runtime.sweep.Runner` sends them
+    (``jobs`` processes, default every core, or the Dask ``scheduler``)."""
     params = params or GraphParams()
-    tasks = [(Path(bag), texts, params) for bag in bags for texts in plan(Path(bag), params)]
-    workers = workers or os.cpu_count() or 1
-    if workers == 1:
-        return [_one_run(t) for t in tasks]
-    with ProcessPoolExecutor(max_workers=workers) as pool:
-        return list(pool.map(_one_run, tasks))
+    bags = [Path(bag).absolute() for bag in bags]
+    with Runner(jobs, scheduler) as runner:
+        plans = runner.map(plan, [(bag, params) for bag in bags], desc='fault plans')
+        tasks = [(bag, texts, params) for bag, sets in zip(bags, plans) for texts in sets]
+        return runner.map(_one_run, tasks, desc='fault sweep')
 
 
 def format_table(results: Sequence[RunResult]) -> str:

@@ -185,6 +185,45 @@ def _sweep_options(p) -> None:
                         'must be at the same path on every worker (docs/sweeps.md)')
 
 
+def _tune(args) -> int:
+    from ergoskel_lab.tune import tune
+    from ergoskel_runtime.graph import GraphParams
+
+    r = tune(_lift_bags(args.bags), args.out, GraphParams.from_yaml(args.params),
+             args.assist, args.derivative, args.schedule, args.grid, args.max_evals,
+             args.jobs, args.scheduler)
+    wb, wt = r.before.worst_by_assist(), r.tuned.worst_by_assist()
+    print(f'before: {", ".join(f"{k} {v:.4g}" for k, v in r.before.gains.items())}')
+    print(f'tuned:  {", ".join(f"{k} {v:.4g}" for k, v in r.tuned.gains.items())}  '
+          f'(gain margin {r.tuned.margins[0].gain_margin_db:.2f} dB, phase margin '
+          f'{r.tuned.margins[0].phase_margin_deg:.1f} deg)')
+    for a in wb:
+        print(f'{a:5.0f} %  worst RMSE {wb[a]:.4f} -> {wt[a]:.4f} N.m')
+    print(f'{r.runs} runs in {r.seconds:.0f} s on {r.where}; wrote {args.out}/: '
+          f'{", ".join(r.files)}')
+    return 0
+
+
+def _add_tune(command) -> None:
+    p = command('tune', 'search the PID gains for the lowest worst-case tracking error, within '
+                        'stability margins and with zero trips', 'ergoskel tune -o out/tuned')
+    p.add_argument('bags', nargs='*', help='trial bags (default: the lift bags in ./bags)')
+    p.add_argument('-o', '--out', required=True,
+                   help='report folder; must not exist or be empty')
+    p.add_argument('--params', help='starting parameter YAML (default: the defaults)')
+    p.add_argument('--assist', type=float, nargs='+', default=[25.0, 50.0, 75.0, 100.0],
+                   metavar='PERCENT', help='assist levels (default 25 50 75 100)')
+    p.add_argument('--derivative', action='store_true',
+                   help='search kd and the derivative filter too (default: kp and ki)')
+    p.add_argument('--schedule', action='store_true',
+                   help='also tune each assist level on its own: a gain schedule')
+    p.add_argument('--grid', type=int, default=6, help='grid points per gain (default 6)')
+    p.add_argument('--max-evals', type=int, default=40,
+                   help='Nelder-Mead evaluations after the grid (default 40)')
+    _sweep_options(p)
+    p.set_defaults(func=_tune)
+
+
 def _params(args) -> int:
     from ergoskel_runtime.config import default_markdown, default_yaml
 
@@ -311,6 +350,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--params', help='ROS 2 parameter YAML (the file the nodes read)')
     _sweep_options(p)
     p.set_defaults(func=_fault_sweep)
+
+    _add_tune(command)
 
     p = command('params', 'print every parameter with its default, unit and range',
                 'ergoskel params > my.yaml')

@@ -16,6 +16,6 @@ setup(
     zip_safe=True,
     maintainer='ergoskel developers',
     maintainer_email='dev@ergoskel.org',
-    description="Lab tools over lift bags: sensor calibration into a parameter file, validation against force plate and markers, and the seed's experiments.",
+    description="Lab tools over lift bags: sensor calibration into a parameter file, validation against force plate and markers, the seed's experiments, and the PID gain tuner.",
     license='Apache-2.0',
 )

@@ -117,7 +117,7 @@ class Candidate:
               for m in self.margins]
         return {'gains': self.gains, 'margins': ms,
                 'margins_met': self.margins_met, 'safe': self.safe,
-                'worst_rmse_nm': self.worst_rmse_nm,
+                'worst_rmse_nm': self.worst_rmse_nm if self.runs else None,
                 'worst_rmse_by_assist_nm': {f'{a:g}': v for a, v in
                                             self.worst_by_assist().items()},
                 'runs': [dataclasses.asdict(r) for r in self.runs]}
@@ -161,7 +161,7 @@ class Search:
                     for a in key[1]:
                         tasks.append((bag, a, p))
                         owners.append(key)
-        for key, r in zip(owners, self.runner.map(score_run, tasks, desc='tune')):
+        for key, r in zip(owners, self.runner.map(score_run, tasks)):
             todo[key].runs.append(r)
         self.runs += len(tasks)
         self.seen.update(todo)
@@ -223,7 +223,8 @@ class TuneResult:
     before: Candidate
     tuned: Candidate
     schedule: dict[float, Candidate]      # assist -> its own gains (empty unless asked)
-    grid: list[Candidate]
+    grid: list[Candidate]            # grid_size x grid_size gain sets over (kp, ki)
+    grid_size: int
     tried: list[Candidate]
     runs: int
     seconds: float
@@ -247,7 +248,7 @@ def tune(bags: Sequence[str | Path], out_dir: str | Path, params: GraphParams | 
         raise ValueError(f'tune: grid {grid} (at least 2) and max_evals {max_evals} (at least 0)')
     names = ['kp', 'ki'] + (['kd', 'derivative_filter_tau_s'] if derivative else [])
     t0 = time.perf_counter()
-    with atomic_dir(Path(out_dir)) as tmp, Runner(jobs, scheduler) as runner:
+    with atomic_dir(Path(out_dir)) as tmp, Runner(jobs, scheduler, 'tune') as runner:
         search = Search(runner, bags, tuple(assists), params)
         start = {n: getattr(params.pid, n) for n in names}
         before = search.evaluate([start])[0]
@@ -273,7 +274,7 @@ def tune(bags: Sequence[str | Path], out_dir: str | Path, params: GraphParams | 
                 sched[a] = _best([at_a, *own], one, at_a)
                 tried += own
         seconds = time.perf_counter() - t0
-        result = TuneResult(before, tuned, sched, grid_c, tried, search.runs, seconds,
+        result = TuneResult(before, tuned, sched, grid_c, grid, tried, search.runs, seconds,
                             runner.where, [])
         result.files = _write(tmp, result, search, names)
     return result
@@ -301,7 +302,7 @@ def _write(out: Path, r: TuneResult, search: Search, names: Sequence[str]) -> li
            'before': r.before.as_dict(), 'tuned': r.tuned.as_dict(),
            'schedule': {f'{a:g}': c.as_dict() for a, c in r.schedule.items()},
            'evaluated': [{'gains': c.gains, 'margins_met': c.margins_met, 'safe': c.safe,
-                          'worst_rmse_nm': c.worst_rmse_nm}
+                          'worst_rmse_nm': c.worst_rmse_nm if c.runs else None}
                          for c in search.seen.values()]}
     (out / 'tune.json').write_text(json.dumps(doc, indent=2) + '\n')
     return files + ['tune.md', 'tune.json'] + pngs
@@ -317,8 +318,8 @@ def _report(r: TuneResult, search: Search, names, files, pngs) -> str:
         '# PID gains tuned', '',
         f'Trials: {", ".join(x.name for x in search.bags)}; assist '
         f'{", ".join(f"{a:g}" for a in search.assists)} %. Searched: {", ".join(names)} '
-        f'(log10), a {int(round(len(r.grid) ** 0.5))}x{int(round(len(r.grid) ** 0.5))} grid '
-        f'over kp and ki, then Nelder-Mead. {len(search.seen)} gain sets, {r.runs} closed-loop '
+        f'(log10), a {r.grid_size}x{r.grid_size} grid over kp and ki, then Nelder-Mead.'
+        f' {len(search.seen)} gain sets, {r.runs} closed-loop '
         f'runs, {r.seconds:.0f} s on {r.where}.', '',
         f'Constraints on every candidate: phase margin >= {MIN_PHASE_DEG:g} deg and gain '
         f'margin >= {MIN_GAIN_DB:g} dB on the linearised loop (the same at every assist: '

@@ -73,10 +73,12 @@ class Runner:
     ``jobs``: worker processes on this machine (default every core, 1 = serial
     in this process). ``scheduler``: address of a dask.distributed scheduler
     (``tcp://host:8786``); the cluster then decides the parallelism and
-    ``jobs`` must be left unset.
+    ``jobs`` must be left unset. One progress bar, labelled ``desc``, counts
+    the runs of every :meth:`map` made in the with-block.
     """
 
-    def __init__(self, jobs: int | None = None, scheduler: str | None = None) -> None:
+    def __init__(self, jobs: int | None = None, scheduler: str | None = None,
+                 desc: str = 'runs') -> None:
         if jobs is not None and scheduler is not None:
             raise ValueError('give --jobs or --scheduler, not both: on a cluster the workers '
                              'decide the parallelism')
@@ -84,8 +86,11 @@ class Runner:
             raise ValueError(f'--jobs {jobs}: must be at least 1')
         self.jobs = jobs or os.cpu_count() or 1
         self.scheduler = scheduler
+        self.desc = desc
+        self._open = False
         self._pool = None
         self._client = None
+        self._bar = None
 
     def __enter__(self) -> Runner:
         if self.scheduler is not None:
@@ -95,9 +100,14 @@ class Runner:
             self._pool = ProcessPoolExecutor(
                 max_workers=self.jobs,
                 mp_context=multiprocessing.get_context('fork') if fork else None)
+        self._open = True
         return self
 
     def __exit__(self, *exc) -> None:
+        self._open = False
+        if self._bar is not None:
+            self._bar.close()
+            self._bar = None
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
@@ -112,49 +122,56 @@ class Runner:
             return f'Dask scheduler {self.scheduler}'
         return 'serial, 1 process' if self.jobs == 1 else f'{self.jobs} processes'
 
-    def map(self, fn: Callable, tasks: Sequence, desc: str = 'runs') -> list:
+    def _more(self, n: int):
+        """The bar, grown by ``n`` runs. Made on first use: after the pool has forked, so
+        no tqdm thread exists in the parent when it does."""
+        if self._bar is None:
+            from tqdm import tqdm
+
+            self._bar = tqdm(total=0, desc=self.desc, disable=not _show_bar())
+        self._bar.total += n
+        self._bar.refresh()
+        return self._bar
+
+    def map(self, fn: Callable, tasks: Sequence) -> list:
         """``[fn(t) for t in tasks]``, run where this runner sends runs; the first error raised.
 
         ``fn`` must be a module-level function and the tasks picklable.
         """
+        if not self._open:
+            raise RuntimeError('Runner.map outside its with-block')
         tasks = list(tasks)
-        from tqdm import tqdm
-
         if self._client is not None:
-            return self._map_dask(fn, tasks, desc)
+            return self._map_dask(fn, tasks)
         if self._pool is None:
-            if self.jobs > 1:
-                raise RuntimeError('Runner.map outside its with-block')
-            with tqdm(total=len(tasks), desc=desc, disable=not _show_bar()) as bar:
-                out = []
-                for t in tasks:
-                    out.append(fn(t))
-                    bar.update()
-                return out
-        # Submit first: the pool forks its workers here, before the bar starts a thread.
-        futures = [self._pool.submit(fn, t) for t in tasks]
+            bar = self._more(len(tasks))
+            out = []
+            for t in tasks:
+                out.append(fn(t))
+                bar.update()
+            return out
+        futures = [self._pool.submit(fn, t) for t in tasks]   # the first submit forks
         try:
-            with tqdm(total=len(tasks), desc=desc, disable=not _show_bar()) as bar:
-                for f in as_completed(futures):
-                    f.result()  # the first failure stops the sweep
-                    bar.update()
+            bar = self._more(len(tasks))
+            for f in as_completed(futures):
+                f.result()  # the first failure stops the sweep
+                bar.update()
             return [f.result() for f in futures]
         except BaseException:
             for f in futures:
                 f.cancel()
             raise
 
-    def _map_dask(self, fn, tasks, desc):
+    def _map_dask(self, fn, tasks):
         from distributed import as_completed as dask_completed
-        from tqdm import tqdm
 
         futures = self._client.map(fn, tasks, pure=False)
         try:
-            with tqdm(total=len(tasks), desc=desc, disable=not _show_bar()) as bar:
-                for f in dask_completed(futures):
-                    if f.status == 'error':
-                        f.result()  # raises the task's own exception here
-                    bar.update()
+            bar = self._more(len(tasks))
+            for f in dask_completed(futures):
+                if f.status == 'error':
+                    f.result()  # raises the task's own exception here
+                bar.update()
             return self._client.gather(futures)
         finally:
             self._client.cancel(futures)
@@ -173,5 +190,5 @@ def _connect(address: str):
 def run_all(fn: Callable, tasks: Sequence, jobs: int | None = None,
             scheduler: str | None = None, desc: str = 'runs') -> list:
     """One sweep: :meth:`Runner.map` in a runner of its own."""
-    with Runner(jobs, scheduler) as runner:
-        return runner.map(fn, tasks, desc)
+    with Runner(jobs, scheduler, desc) as runner:
+        return runner.map(fn, tasks)

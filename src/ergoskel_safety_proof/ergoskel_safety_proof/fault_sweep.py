@@ -181,10 +181,10 @@ def sweep(bags: Sequence[Path], params: GraphParams | None = None, jobs: int | N
     (``jobs`` processes, default every core, or the Dask ``scheduler``)."""
     params = params or GraphParams()
     bags = [Path(bag).absolute() for bag in bags]
-    with Runner(jobs, scheduler) as runner:
-        plans = runner.map(plan, [(bag, params) for bag in bags], desc='fault plans')
+    with Runner(jobs, scheduler, 'fault sweep') as runner:
+        plans = runner.map(plan, [(bag, params) for bag in bags])
         tasks = [(bag, texts, params) for bag, sets in zip(bags, plans) for texts in sets]
-        return runner.map(_one_run, tasks, desc='fault sweep')
+        return runner.map(_one_run, tasks)
 
 
 def format_table(results: Sequence[RunResult]) -> str:

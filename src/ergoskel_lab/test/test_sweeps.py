@@ -5,6 +5,7 @@ serial results are the reference and every other way must give them bit for
 bit, in the order of the tasks.
 """
 
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +16,7 @@ from ergoskel_runtime.bagio import BagError
 from ergoskel_runtime.graph import GraphParams, run
 from ergoskel_runtime.replay import at_bag_rate
 from ergoskel_runtime.report import summarize
+from ergoskel_runtime import sweep
 from ergoskel_runtime.sweep import Runner, run_all, trial_inputs
 
 BAGS = Path(__file__).resolve().parents[3] / 'bags'
@@ -91,3 +93,10 @@ def test_a_failing_run_on_the_cluster_raises_its_own_error(cluster, tmp_path):
     with pytest.raises(BagError, match='nope: no such bag'):
         run_all(run_one, tasks, scheduler=cluster)
 
+
+def test_a_pool_beside_other_threads_starts_fresh_and_gives_the_serial_results(serial, cluster):
+    # The in-process scheduler runs threads here: forking now could deadlock a child on a
+    # lock one of them held, so the pool's workers come from a fork server instead.
+    assert threading.active_count() > 1
+    assert sweep._start_method().get_start_method() in ('forkserver', 'spawn')
+    same(run_all(run_one, TASKS, jobs=2), serial)

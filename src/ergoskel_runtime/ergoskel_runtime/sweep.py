@@ -6,8 +6,8 @@ back in the order of the tasks, whatever ran where:
 
 * ``jobs=1``: one after another in this process (no pickling; a debugger works);
 * ``jobs=N`` (default: every core): a pool of N processes on this machine,
-  forked where the platform offers fork, so the workers start with the
-  modules already imported;
+  forked where that is safe, so the workers start with the modules already
+  imported;
 * ``scheduler='tcp://HOST:PORT'``: the tasks go to that dask.distributed
   scheduler and its workers. Tasks name trial bags by path, so every worker
   must see them at the same absolute path (a shared filesystem; see
@@ -27,6 +27,7 @@ import functools
 import multiprocessing
 import os
 import sys
+import threading
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
@@ -63,6 +64,16 @@ def trial_inputs(bag: str | Path) -> tuple[dict, float]:
     return _cached(str(path), version)
 
 
+def _start_method():
+    """Fork where that is safe: the workers start with the stack imported. Forking a process
+    that runs other threads (a Dask client's, say) can deadlock the child on a lock one of
+    them held, so then the workers start fresh from a fork server (or spawn)."""
+    methods = multiprocessing.get_all_start_methods()
+    if 'fork' in methods and threading.active_count() == 1:
+        return multiprocessing.get_context('fork')
+    return multiprocessing.get_context('forkserver' if 'forkserver' in methods else 'spawn')
+
+
 def _show_bar() -> bool:
     return sys.stderr.isatty()
 
@@ -96,10 +107,7 @@ class Runner:
         if self.scheduler is not None:
             self._client = _connect(self.scheduler)
         elif self.jobs > 1:
-            fork = 'fork' in multiprocessing.get_all_start_methods()
-            self._pool = ProcessPoolExecutor(
-                max_workers=self.jobs,
-                mp_context=multiprocessing.get_context('fork') if fork else None)
+            self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=_start_method())
         self._open = True
         return self
 

@@ -53,6 +53,9 @@ def test_serial_runs_are_the_graph_itself_in_task_order(serial):
 
 
 def test_a_pool_of_two_gives_the_serial_results(serial):
+    # The serial sweep before it left no thread behind (its progress bar has no monitor),
+    # so this pool forks, workers starting with the stack imported.
+    assert sweep._start_method().get_start_method() == 'fork'
     same(run_all(run_one, TASKS, jobs=2), serial)
 
 

@@ -136,7 +136,10 @@ class Runner:
         if self._bar is None:
             from tqdm import tqdm
 
-            self._bar = tqdm(total=0, desc=self.desc, disable=not _show_bar())
+            class Bar(tqdm):
+                monitor_interval = 0   # no monitor thread left behind to stop the next fork
+
+            self._bar = Bar(total=0, desc=self.desc, disable=not _show_bar())
         self._bar.total += n
         self._bar.refresh()
         return self._bar

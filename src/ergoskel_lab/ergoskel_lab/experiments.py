@@ -24,11 +24,14 @@ import numpy as np
 
 from ergoskel_runtime.bagio import atomic_dir
 from ergoskel_runtime.graph import GraphParams, run
-from ergoskel_runtime.replay import PLOTTED, at_bag_rate
+from ergoskel_runtime.replay import at_bag_rate
 from ergoskel_runtime.report import pyplot, strict_numbers, summarize, torque_figure
 from ergoskel_runtime.sweep import run_all, trial_inputs
 
 ASSISTS = (25.0, 50.0, 75.0, 100.0)
+# What the figures draw (report.torque_figure and _plots): all a run sends back besides its row.
+DRAWN = ('stamp_ns', 'body_torque_nm', 'spring_torque_nm', 'command_torque_nm',
+         'joint_torque_nm', 'current_a', 'current_cmd_a', 'motor_speed_rad_s', 'safety_state')
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,7 +60,7 @@ def run_one(task: tuple[Path, float, GraphParams]) -> tuple[Row, dict, dict]:
     s = summarize(sig, p)
     row = Row(bag.name, assist, *(s[f.name] for f in dataclasses.fields(Row)[2:-1]),
               s['safety']['trips'])
-    return row, strict_numbers(dataclasses.asdict(row), sig), {k: sig[k] for k in PLOTTED}
+    return row, strict_numbers(dataclasses.asdict(row), sig), {k: sig[k] for k in DRAWN}
 
 
 def _plots(out: Path, runs: dict[str, dict], rows: list[Row]) -> list[str]:

@@ -17,8 +17,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- distributed (dask.distributed, for sweep.py's scheduler option) has no rosdep key:
-       pip install it (requirements.txt). -->
+  <!-- distributed (dask.distributed, for sweep.py's scheduler option) and threadpoolctl
+       have no rosdep key: pip install them (requirements.txt). -->
 
   <!-- mcap (the tests' independent bag reader) has no rosdep key: pip install mcap -->
   <test_depend>python3-pytest</test_depend>

@@ -74,6 +74,15 @@ def _start_method():
     return multiprocessing.get_context('forkserver' if 'forkserver' in methods else 'spawn')
 
 
+def _one_blas_thread() -> None:
+    """Each pool worker runs one thread. OpenBLAS would otherwise start a thread per core
+    in every worker, whose busy-waiting after each call takes the cores the other workers
+    need (Dask's workers get the same from OPENBLAS_NUM_THREADS=1 and the like)."""
+    from threadpoolctl import threadpool_limits
+
+    threadpool_limits(1)
+
+
 def _show_bar() -> bool:
     return sys.stderr.isatty()
 
@@ -107,7 +116,8 @@ class Runner:
         if self.scheduler is not None:
             self._client = _connect(self.scheduler)
         elif self.jobs > 1:
-            self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=_start_method())
+            self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=_start_method(),
+                                             initializer=_one_blas_thread)
         self._open = True
         return self
 
@@ -155,11 +165,14 @@ class Runner:
         if self._client is not None:
             return self._map_dask(fn, tasks)
         if self._pool is None:
+            from threadpoolctl import threadpool_limits
+
             bar = self._more(len(tasks))
             out = []
-            for t in tasks:
-                out.append(fn(t))
-                bar.update()
+            with threadpool_limits(1):   # as the workers run: the same numbers, one core
+                for t in tasks:
+                    out.append(fn(t))
+                    bar.update()
             return out
         futures = [self._pool.submit(fn, t) for t in tasks]   # the first submit forks
         try:

@@ -8,7 +8,9 @@ Times, in this one run and alternating so both see the same machine load:
 * ``experiments runs``: the 12 runs of ``ergoskel experiments`` (each returns its
   signals for the figures, so more crosses between processes);
 * ``experiments``: the whole command, figures and report written (the figures
-  are drawn in the main process after the runs, so this ratio is lower).
+  are drawn in the main process after the runs, so this ratio is lower);
+* ``ceiling``: eight chunks of pure-Python arithmetic through the same runner,
+  nothing read or sent back: the ratio the machine itself allows at the time.
 
 Each with ``--jobs 1`` and ``--jobs N``, cold: the per-process trial cache is
 emptied first, so both read the bags. Prints the best of --repeat for each, the
@@ -37,6 +39,11 @@ from ergoskel_trials.synth import LIFT_TRIALS
 
 BAGS = [(Path(__file__).resolve().parents[1] / 'bags' / n) for n in LIFT_TRIALS]
 GAINS = [(0.1, 80.0), (0.12, 100.0), (0.14, 141.0), (0.08, 60.0)]
+
+
+def spin(n: int) -> int:
+    """Pure-Python work that needs nothing but a core: the machine's own ceiling."""
+    return sum(i * i for i in range(n))
 
 
 def tune_tasks():
@@ -72,6 +79,7 @@ def main() -> None:
         return experiments(BAGS, out, jobs=jobs)
 
     cases = {
+        'ceiling: 8 x spin (no I/O)': lambda jobs: sweep.run_all(spin, [3_000_000] * 8, jobs),
         'tune runs (48)': lambda jobs: sweep.run_all(score_run, tune_tasks(), jobs),
         'experiments runs (12)': lambda jobs: [row for row, _ in sweep.run_all(
             run_one, exp_tasks, jobs)],

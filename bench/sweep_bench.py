@@ -3,8 +3,9 @@
 Run by hand:  .venv/bin/python bench/sweep_bench.py [--repeat 3] [--jobs 2]
 Times, in this one run and alternating so both see the same machine load:
 
-* ``tune runs``: the runs of four ``ergoskel tune`` evaluations (4 gain sets x the
-  three bundled lifts x 25/50/75/100 % assist = 48 closed loops in memory);
+* ``tune runs``: the runs of eight ``ergoskel tune`` evaluations (8 gain sets x the
+  three bundled lifts x 25/50/75/100 % assist = 96 closed loops in memory),
+  the bags read first in this process as tune does;
 * ``experiments runs``: the 12 runs of ``ergoskel experiments`` (each returns its
   signals for the figures, so more crosses between processes);
 * ``experiments``: the whole command, figures and report written (the figures
@@ -38,7 +39,8 @@ from ergoskel_runtime.graph import GraphParams
 from ergoskel_trials.synth import LIFT_TRIALS
 
 BAGS = [(Path(__file__).resolve().parents[1] / 'bags' / n) for n in LIFT_TRIALS]
-GAINS = [(0.1, 80.0), (0.12, 100.0), (0.14, 141.0), (0.08, 60.0)]
+GAINS = [(0.1, 80.0), (0.12, 100.0), (0.14, 141.0), (0.08, 60.0),
+         (0.11, 90.0), (0.13, 120.0), (0.135, 130.0), (0.09, 70.0)]
 
 
 def spin(n: int) -> int:
@@ -46,9 +48,13 @@ def spin(n: int) -> int:
     return sum(i * i for i in range(n))
 
 
-def tune_tasks():
-    return [(b, a, GraphParams().updated('pid', {'kp': kp, 'ki': ki}))
-            for kp, ki in GAINS for b in BAGS for a in ASSISTS]
+def tune_runs(jobs):
+    # As tune's Search does: the bags are read here first, so a forked pool inherits them.
+    for b in BAGS:
+        sweep.trial_inputs(b)
+    tasks = [(b, a, GraphParams().updated('pid', {'kp': kp, 'ki': ki}))
+             for kp, ki in GAINS for b in BAGS for a in ASSISTS]
+    return sweep.run_all(score_run, tasks, jobs)
 
 
 def _cpu_s() -> float:
@@ -80,7 +86,7 @@ def main() -> None:
 
     cases = {
         'ceiling: 8 x spin (no I/O)': lambda jobs: sweep.run_all(spin, [3_000_000] * 8, jobs),
-        'tune runs (48)': lambda jobs: sweep.run_all(score_run, tune_tasks(), jobs),
+        'tune runs (96)': tune_runs,
         'experiments runs (12)': lambda jobs: [row for row, _ in sweep.run_all(
             run_one, exp_tasks, jobs)],
         'experiments (whole command)': whole,

@@ -6,8 +6,9 @@ Times, in this one run and alternating so both see the same machine load:
 * ``tune runs``: the runs of eight ``ergoskel tune`` evaluations (8 gain sets x the
   three bundled lifts x 25/50/75/100 % assist = 96 closed loops in memory),
   the bags read first in this process as tune does;
-* ``experiments runs``: the 12 runs of ``ergoskel experiments`` (each returns its
-  signals for the figures, so more crosses between processes);
+* ``experiments runs``: the 12 runs of ``ergoskel experiments``, the bags read
+  first as it does (each run returns its signals for the figures, so more
+  crosses between processes);
 * ``experiments``: the whole command, figures and report written (the figures
   are drawn in the main process after the runs, so this ratio is lower);
 * ``ceiling``: eight chunks of pure-Python arithmetic through the same runner,
@@ -79,6 +80,11 @@ def main() -> None:
     exp_tasks = [(b, a, GraphParams()) for b in BAGS for a in ASSISTS]
     work = Path(tempfile.mkdtemp())
 
+    def experiment_runs(jobs):
+        for b in BAGS:
+            sweep.trial_inputs(b)   # as experiments() does before its runs
+        return [row for row, _ in sweep.run_all(run_one, exp_tasks, jobs)]
+
     def whole(jobs):
         out = work / f'exp{jobs}'
         shutil.rmtree(out, ignore_errors=True)
@@ -87,8 +93,7 @@ def main() -> None:
     cases = {
         'ceiling: 8 x spin (no I/O)': lambda jobs: sweep.run_all(spin, [3_000_000] * 8, jobs),
         'tune runs (96)': tune_runs,
-        'experiments runs (12)': lambda jobs: [row for row, _ in sweep.run_all(
-            run_one, exp_tasks, jobs)],
+        'experiments runs (12)': experiment_runs,
         'experiments (whole command)': whole,
     }
     print(f'{os.cpu_count()} cores; load average before: '

@@ -144,7 +144,10 @@ def experiments(bags: Sequence[str | Path], out_dir: str | Path,
     (``jobs`` processes, or the Dask ``scheduler``); the table is the same.
     """
     params = params or GraphParams()
-    tasks = [(Path(bag).absolute(), a, params) for bag in bags for a in ASSISTS]
+    bags = [Path(bag).absolute() for bag in bags]
+    for bag in bags:
+        trial_inputs(bag)   # read here once: a bad bag stops it now, and forked workers inherit
+    tasks = [(bag, a, params) for bag in bags for a in ASSISTS]
     done = run_all(run_one, tasks, jobs, scheduler, desc='experiments')
     rows = [row for row, _, _ in done]
     runs: dict[str, dict] = {}

@@ -18,7 +18,9 @@ bit, whichever way they ran. One progress bar (tqdm) counts the runs as they
 finish, on stderr, and only when stderr is a terminal.
 
 A worker keeps the trials it has read (:func:`trial_inputs`), so a sweep that
-runs one bag many times reads it once per worker.
+runs one bag many times reads it once per worker; a forked worker starts with
+those its parent had read, so a sweep that reads its bags before its first
+map reads them once in all.
 """
 
 from __future__ import annotations

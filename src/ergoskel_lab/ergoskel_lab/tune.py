@@ -41,7 +41,6 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize
 
-from ergoskel_control.pid import PidParams
 from ergoskel_runtime.bagio import atomic_dir
 from ergoskel_runtime.config import params_yaml
 from ergoskel_runtime.graph import GraphParams, run

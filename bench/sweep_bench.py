@@ -83,7 +83,7 @@ def main() -> None:
     def experiment_runs(jobs):
         for b in BAGS:
             sweep.trial_inputs(b)   # as experiments() does before its runs
-        return [row for row, _ in sweep.run_all(run_one, exp_tasks, jobs)]
+        return [row for row, _, _ in sweep.run_all(run_one, exp_tasks, jobs)]
 
     def whole(jobs):
         out = work / f'exp{jobs}'

@@ -11,7 +11,8 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
     ],
-    install_requires=['setuptools', 'numpy', 'matplotlib', 'PyYAML', 'rosbags'],
+    install_requires=['setuptools', 'numpy', 'matplotlib', 'PyYAML', 'rosbags', 'zstandard',
+                      'tqdm'],
     extras_require={'test': ['pytest', 'mcap']},  # mcap: an independent reader
     zip_safe=True,
     maintainer='ergoskel developers',

@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ergoskel_common.params import ParamError
 
-from ergoskel_runtime.bagio import BagError, print_progress
+from ergoskel_runtime.bagio import BagError
 
 
 def _note_replaced(params, names, why: str) -> None:
@@ -28,9 +28,10 @@ def _replay(args) -> int:
 
     params = GraphParams.from_yaml(args.params)
     faults = [FaultSpec.parse(text) for text in args.fault]
-    summary = replay(args.bag, args.out, params, None if args.quiet else print_progress, faults)
-    if not args.quiet:
-        print('\r', end='', file=sys.stderr)
+    from ergoskel_runtime.progress import PhaseBars
+
+    with PhaseBars() as bars:
+        summary = replay(args.bag, args.out, params, None if args.quiet else bars, faults)
     print(human_summary(summary))
     print(f'wrote {args.out}/: bag/ ({summary["messages_written"]} messages), summary.json, '
           f'{", ".join(summary["figures"])}')
@@ -314,7 +315,7 @@ def main(argv=None) -> int:
     try:
         return args.func(args)
     except (BagError, ParamError, ValueError) as exc:  # FaultError is a ValueError
-        print(f'\nergoskel: error: {" ".join(str(exc).split())}', file=sys.stderr)  # one line
+        print(f'ergoskel: error: {" ".join(str(exc).split())}', file=sys.stderr)  # one line
         return 2
     except ModuleNotFoundError as exc:
         if exc.name not in EXTRAS:

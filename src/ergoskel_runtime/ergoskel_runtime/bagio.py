@@ -1,31 +1,42 @@
-"""Reading lift bags and writing output bags: rosbag2 MCAP via rosbags, numbers via numpy.
+"""Reading lift bags and writing output bags: rosbag2 MCAP in bulk, numbers via numpy.
 
-Reading takes only the topics asked for, as raw CDR, and decodes each topic
-in one go (:mod:`.codec`). Writing goes the other way and interleaves the
-topics sample by sample, so the file is in time order as ``ros2 bag record``
-would leave it. An output bag is written into a temporary sibling folder and
+A bag is a folder with ``metadata.yaml`` and its MCAP file(s) (rosbag2,
+storage ``mcap``). Reading takes the topics asked for and decodes each in one
+go (:mod:`.codec`), after :mod:`.mcapfile` has checked the file's CRCs and
+structure; then the messages counted per topic must be the counts that
+``metadata.yaml`` states. Any problem is one :class:`BagError` line naming
+the file. A bag whose writer left out the CRCs is read with one notice, on the
+``ergoskel`` logger, that its integrity cannot be checked.
+
+Writing interleaves the topics sample by sample, so the file is in time order
+as ``ros2 bag record`` would leave it, and writes ``metadata.yaml`` beside it as
+rosbags does. An output bag is written into a temporary sibling folder and
 renamed into place only once it is complete.
 """
 
 from __future__ import annotations
 
 import contextlib
-import math
+import io
+import logging
 import os
 import shutil
-import sys
 import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
-from rosbags.rosbag2 import Reader, Writer
-from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
+import ruamel.yaml
+import yaml
+from rosbags.serde import SerdeError
 
-from .codec import FixedLayout, LayoutMismatch, get_field
+from .codec import FieldError, FixedLayout, LayoutMismatch, get_field
+from .mcapfile import ChannelOut, McapError, read_mcap, write_mcap
 from .topics import STAMP_FIELDS, TYPESTORE, Topic
 
 Progress = Callable[[str, float], None]
+LOG = logging.getLogger('ergoskel')
+LIBRARY = 'ergoskel'
 
 
 class BagError(Exception):
@@ -43,66 +54,123 @@ def _bag_dir(path: Path) -> Path:
     return path
 
 
+def _metadata(bag: Path) -> dict:
+    """The bag's ``metadata.yaml``, checked for what reading relies on."""
+    meta_path = bag / 'metadata.yaml'
+    try:
+        info = yaml.safe_load(meta_path.read_bytes())['rosbag2_bagfile_information']
+        files = [str(f) for f in info['relative_file_paths']]
+        counts = {}
+        for t in info['topics_with_message_count']:
+            name = str(t['topic_metadata']['name'])
+            counts[name] = counts.get(name, 0) + int(t['message_count'])
+        storage = info['storage_identifier']
+        compression = info.get('compression_mode') or ''
+        total = int(info['message_count'])
+    except (yaml.YAMLError, UnicodeDecodeError, OSError, TypeError, KeyError, ValueError) as exc:
+        # yaml.safe_load decides the shape; these are how a wrong shape shows.
+        raise BagError(f'{meta_path}: not a rosbag2 metadata file ({type(exc).__name__}: '
+                       f'{exc})') from None
+    if storage != 'mcap':
+        raise BagError(f'{meta_path}: storage {storage!r}; ergoskel reads MCAP bags (convert '
+                       f'with: ros2 bag convert, or rosbags-convert)')
+    if compression:
+        raise BagError(f'{meta_path}: compression mode {compression!r}; ergoskel reads bags '
+                       f'with chunk compression (ros2 bag record --storage mcap)')
+    if not files or any(Path(f).name != f for f in files):
+        raise BagError(f'{meta_path}: relative_file_paths {files} do not name files in the bag')
+    return {'files': files, 'counts': counts, 'total': total}
+
+
 def stamps_ns(cols: dict) -> np.ndarray:
     return cols['header.stamp.sec'].astype(np.int64) * 1_000_000_000 + cols[
         'header.stamp.nanosec'].astype(np.int64)
 
 
-def _decode_each(msgtype: str, raws: list, paths: Sequence[str]) -> dict:
+def _decode_each(msgtype: str, raws: Sequence[bytes], paths: Sequence[str]) -> dict:
     """Message-by-message fallback for a topic whose layout varies (slow, rare)."""
     msgs = [TYPESTORE.deserialize_cdr(raw, msgtype) for raw in raws]
     return {p: np.array([get_field(m, p) for m in msgs], dtype=float) for p in paths}
+
+
+def _decode(topic: Topic, rows: np.ndarray | None, raws: list | None) -> dict:
+    paths = (*STAMP_FIELDS, *topic.fields.values())
+    first = bytes(rows[0]) if rows is not None else raws[0]
+    layout = FixedLayout.from_raw(TYPESTORE, topic.msgtype, first, paths)
+    try:
+        return layout.decode(rows if rows is not None else raws)
+    except LayoutMismatch:
+        return _decode_each(topic.msgtype, [bytes(r) for r in rows] if rows is not None
+                            else raws, paths)
 
 
 def read_topics(path: str | Path, topics: Sequence[Topic], progress: Progress | None = None
                 ) -> dict[str, dict[str, np.ndarray]]:
     """Signals of ``topics`` from a bag: ``{topic: {'stamp_ns': ..., signal: ...}}``.
 
-    Raises :class:`BagError` for a missing or unreadable bag, a missing topic,
-    a topic of the wrong type, an empty topic, or messages whose fields this
-    contract does not find.
+    Messages come in log-time order, as rosbags yields them. Raises
+    :class:`BagError` for a missing, damaged or incomplete bag, a missing
+    topic, a topic of the wrong type, an empty topic, or messages that do not
+    decode or do not carry the fields of this contract.
     """
     bag = _bag_dir(Path(path))
+    meta = _metadata(bag)
     want = {t.name: t for t in topics}
-    raws: dict[str, list] = {name: [] for name in want}
-    try:
-        with Reader(bag) as reader:
-            conns = {}
-            for c in reader.connections:
-                if c.topic in want:
-                    if c.msgtype != want[c.topic].msgtype:
-                        raise BagError(f'{bag}: topic {c.topic} has type {c.msgtype}, '
-                                       f'expected {want[c.topic].msgtype}')
-                    conns[c.topic] = c
-            missing = sorted(set(want) - set(conns))
-            if missing:
-                has = sorted({c.topic for c in reader.connections}) or ['no topics']
-                raise BagError(f'{bag}: missing topic(s) {", ".join(missing)} '
-                               f'(it has {", ".join(has)})')
-            total = sum(c.msgcount for c in conns.values()) or 1
-            step = max(total // 20, 1)
-            for k, (c, _, data) in enumerate(reader.messages(connections=list(conns.values()))):
-                raws[c.topic].append(data)
-                if progress is not None and k % step == 0:
-                    progress('read', k / total)
-    except BagError:
-        raise
-    except Exception as exc:  # rosbags raises several types for damaged files
-        raise BagError(f'{bag}: cannot read bag ({type(exc).__name__}: {exc})') from exc
+    found: dict[str, list] = {}
+    counted: dict[str, int] = {}
+    for k, name in enumerate(meta['files']):
+        file = bag / name
+        if not file.is_file():
+            raise BagError(f'{file}: no such file (metadata.yaml lists it)')
+
+        def step(fraction, k=k):
+            if progress is not None:
+                progress('read', (k + fraction) / len(meta['files']))
+        try:
+            contents = read_mcap(file, lambda topic: topic in want, step)
+        except McapError as exc:
+            raise BagError(f'{file}: cannot read bag: {exc}') from None
+        except OSError as exc:
+            raise BagError(f'{file}: cannot read ({exc.strerror or exc})') from None
+        if contents.unchecked:
+            LOG.warning('%s: notice: no CRC on its %s (written by %s): its integrity cannot '
+                        'be checked', file, ', '.join(contents.unchecked),
+                        contents.library or 'an unnamed writer')
+        for ch in contents.channels.values():
+            counted[ch.topic] = counted.get(ch.topic, 0) + ch.count
+            if ch.topic in want:
+                if ch.schema_name != want[ch.topic].msgtype:
+                    raise BagError(f'{file}: topic {ch.topic} has type {ch.schema_name}, '
+                                   f'expected {want[ch.topic].msgtype}')
+                if ch.message_encoding != 'cdr':
+                    raise BagError(f'{file}: topic {ch.topic} is encoded '
+                                   f'{ch.message_encoding!r}, not cdr')
+                if ch.count:
+                    found.setdefault(ch.topic, []).append(ch)
+    meta_path = bag / 'metadata.yaml'
+    for name in sorted(set(counted) | set(meta['counts'])):
+        if counted.get(name, 0) != meta['counts'].get(name, 0):
+            raise BagError(f'{meta_path}: topic {name}: {meta["counts"].get(name, 0)} messages '
+                           f'in metadata.yaml, {counted.get(name, 0)} in the bag')
+    if sum(counted.values()) != meta['total']:
+        raise BagError(f'{meta_path}: {meta["total"]} messages in metadata.yaml, '
+                       f'{sum(counted.values())} in the bag')
+    missing = sorted(set(want) - set(counted))
+    if missing:
+        has = sorted(counted) or ['no topics']
+        raise BagError(f'{bag}: missing topic(s) {", ".join(missing)} '
+                       f'(it has {", ".join(has)})')
     out = {}
     for name, topic in want.items():
-        if not raws[name]:
+        if name not in found:
             raise BagError(f'{bag}: topic {name} has no messages')
-        paths = (*STAMP_FIELDS, *topic.fields.values())
+        parts = found[name]
         try:
-            layout = FixedLayout.from_raw(TYPESTORE, topic.msgtype, raws[name][0], paths)
-            try:
-                cols = layout.decode(raws[name])
-            except LayoutMismatch:
-                cols = _decode_each(topic.msgtype, raws[name], paths)
-        except (ValueError, IndexError, AttributeError, KeyError) as exc:
-            raise BagError(f'{bag}: topic {name}: messages do not carry the fields of the '
-                           f'ergoskel contract ({exc})') from exc
+            cols = [_decode(topic, ch.rows, ch.raws) for ch in parts]
+        except (SerdeError, FieldError) as exc:
+            raise BagError(f'{bag}: topic {name}: messages do not decode as the ergoskel '
+                           f'contract has them ({exc})') from None
+        cols = {p: np.concatenate([c[p] for c in cols]) for p in cols[0]}
         signals = {'stamp_ns': stamps_ns(cols)}
         signals.update({sig: cols[p] for sig, p in topic.fields.items()})
         out[name] = signals
@@ -130,6 +198,42 @@ def atomic_dir(final: Path) -> Iterator[Path]:
         raise
 
 
+def _rosbag2_metadata(file: Path, topics: Sequence[tuple[str, str, int]], t0: int, t1: int
+                      ) -> dict:
+    """``rosbag2_bagfile_information`` as rosbags 0.11 writes it (version 9, no QoS)."""
+    count = sum(n for _, _, n in topics)
+    return {'rosbag2_bagfile_information': {
+        'version': 9, 'storage_identifier': 'mcap', 'relative_file_paths': [file.name],
+        'duration': {'nanoseconds': t1 - t0}, 'starting_time': {'nanoseconds_since_epoch': t0},
+        'message_count': count,
+        'topics_with_message_count': [
+            {'topic_metadata': {'name': name, 'type': msgtype, 'serialization_format': 'cdr',
+                                'offered_qos_profiles': [],
+                                'type_description_hash': TYPESTORE.hash_rihs01(msgtype)},
+             'message_count': n} for name, msgtype, n in topics],
+        'compression_format': '', 'compression_mode': '',
+        'files': [{'path': file.name, 'starting_time': {'nanoseconds_since_epoch': t0},
+                   'duration': {'nanoseconds': t1 - t0}, 'message_count': count}],
+        'custom_data': None, 'ros_distro': 'rosbags'}}
+
+
+def _yaml(data: dict) -> str:
+    """YAML as rosbags emits it (ruamel, safe, block style), so the text is rosbags' own."""
+    out = io.StringIO()
+    emitter = ruamel.yaml.YAML(typ='safe')
+    emitter.default_flow_style = False
+    emitter.dump(data, out)
+    return out.getvalue()
+
+
+def _channel(topic: str, msgtype: str, times, order, rows=None, raws=None) -> ChannelOut:
+    msgdef, _ = TYPESTORE.generate_msgdef(msgtype, ros_version=2)
+    encoding = 'ros2idl' if msgdef.startswith('=' * 80 + '\nIDL: ') else 'ros2msg'
+    return ChannelOut(topic, msgtype, encoding, msgdef.encode(), 'cdr',
+                      {'offered_qos_profiles': '[]'}, np.asarray(times, np.int64),
+                      np.asarray(order, np.int64), rows, raws)
+
+
 def write_bag(path: Path, stamps: np.ndarray,
               streams: Sequence[tuple[Topic, dict, np.ndarray | None]],
               extras: Sequence[tuple[str, str, int, object]] = (),
@@ -139,56 +243,48 @@ def write_bag(path: Path, stamps: np.ndarray,
     ``streams`` are (topic, signal columns of ``len(stamps)``, tick mask or
     None for every tick); every message is stamped with its tick's time,
     which is also its log time. ``extras`` are (topic, type, log time, message)
-    for sparse topics such as /diagnostics, written in time order among them.
+    for sparse topics such as /diagnostics: each goes after the streams of the
+    first tick at or after its time, logged at that tick's time (after the
+    last tick, at its own time).
     """
-    n = len(stamps)
+    path = Path(path)
+    stamps = np.asarray(stamps, np.int64)
+    n = stamps.size
     sec = stamps // 1_000_000_000
     nsec = stamps % 1_000_000_000
-    encoded = []
-    for topic, signals, mask in streams:
+    extras = sorted(extras, key=lambda e: e[2])
+    slots = len(streams) + len(extras) + 1  # the file order is tick-major, slot within tick
+    tick = np.arange(n, dtype=np.int64)
+    channels = []
+    for k, (topic, signals, mask) in enumerate(streams):
         layout = FixedLayout(TYPESTORE, topic.prototype(), (*STAMP_FIELDS,
                                                             *topic.fields.values()))
-        cols = {'header.stamp.sec': sec, 'header.stamp.nanosec': nsec}
-        cols.update({topic.fields[s]: np.asarray(v, dtype=float) for s, v in signals.items()})
-        encoded.append((topic, layout.encode(cols), mask))
-    extras = sorted(extras, key=lambda e: e[2])
-    writer = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP)
-    writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
-    count = 0
-    with writer:
-        always = [(writer.add_connection(t.name, t.msgtype, typestore=TYPESTORE), rows)
-                  for t, rows, mask in encoded if mask is None]
-        masked = [(writer.add_connection(t.name, t.msgtype, typestore=TYPESTORE), rows, mask)
-                  for t, rows, mask in encoded if mask is not None]
-        sparse = {}
-        for name, msgtype, _, _ in extras:
-            if name not in sparse:
-                sparse[name] = writer.add_connection(name, msgtype, typestore=TYPESTORE)
-        pending = [(t, sparse[name], TYPESTORE.serialize_cdr(msg, msgtype))
-                   for name, msgtype, t, msg in extras]
-        write = writer.write
-        step = max(n // 20, 1)
-        for k, t in enumerate(stamps.tolist()):
-            for conn, rows in always:
-                write(conn, t, rows[k])
-            for conn, rows, mask in masked:
-                if mask[k]:
-                    write(conn, t, rows[k])
-                    count += 1
-            while pending and pending[0][0] <= t:
-                _, conn, raw = pending.pop(0)
-                write(conn, t, raw)
-                count += 1
-            if progress is not None and k % step == 0:
-                progress('write', k / n)
-        for t, conn, raw in pending:
-            write(conn, t, raw)
-            count += 1
-    return count + n * len(always)
-
-
-def print_progress(stage: str, fraction: float) -> None:
-    """Progress on stderr, for long bags."""
-    if not math.isfinite(fraction):
-        return
-    print(f'\r{stage:>6}: {100 * fraction:5.1f} %', end='', file=sys.stderr, flush=True)
+        keep = slice(None) if mask is None else np.asarray(mask, bool)
+        cols = {'header.stamp.sec': sec[keep], 'header.stamp.nanosec': nsec[keep]}
+        cols.update({topic.fields[s]: np.asarray(v, dtype=float)[keep]
+                     for s, v in signals.items()})
+        channels.append(_channel(topic.name, topic.msgtype, stamps[keep],
+                                 tick[keep] * slots + k, rows=layout.encode(cols)))
+    # The tick an extra is written at: the first whose stamp, or an earlier one's, reaches it.
+    reached = np.maximum.accumulate(stamps) if n else stamps
+    by_topic: dict[str, list] = {}
+    for j, (name, msgtype, t, msg) in enumerate(extras):
+        at = int(np.searchsorted(reached, t, side='left'))
+        log = int(stamps[at]) if at < n else int(t)
+        by_topic.setdefault((name, msgtype), []).append(
+            (log, at * slots + len(streams) + j, TYPESTORE.serialize_cdr(msg, msgtype).tobytes()))
+    for (name, msgtype), msgs in by_topic.items():
+        logs, order, raws = zip(*msgs)
+        channels.append(_channel(name, msgtype, logs, order, raws=list(raws)))
+    times = np.concatenate([ch.log_time_ns for ch in channels]) if channels else stamps
+    t0, t1 = (int(times.min()), int(times.max())) if times.size else (0, 0)
+    path.mkdir(parents=True)
+    file = path / f'{path.name}.mcap'
+    meta = _rosbag2_metadata(file, [(ch.topic, ch.schema_name, len(ch)) for ch in channels],
+                             t0, t1)
+    write_mcap(file, channels,
+               {'rosbag2': {'serialized_metadata': _yaml(meta['rosbag2_bagfile_information'])
+                            .strip()}}, LIBRARY,
+               None if progress is None else (lambda f: progress('write', f)))
+    (path / 'metadata.yaml').write_text(_yaml(meta))
+    return int(sum(len(ch) for ch in channels))

@@ -13,7 +13,9 @@ for all messages in one numpy operation. Decoding checks that every message
 has the prototype's length and the prototype's bytes everywhere outside the
 numeric fields; a topic that does not (a frame_id that changes, say) raises
 :class:`LayoutMismatch` and the caller falls back to rosbags message by
-message. Serialization stays rosbags': this module only moves numbers.
+message. Serialization stays rosbags': this module only moves numbers. A
+message without a field the caller asks for raises :class:`FieldError`.
+Messages are rows of a 2-D uint8 array, as :mod:`.mcapfile` reads and writes them.
 """
 
 from __future__ import annotations
@@ -30,19 +32,32 @@ _FORMATS = {'f8': ('<d', 8, 1234567.891011), 'i4': ('<i', 4, 0x5A3C1234),
 _PATH = re.compile(r'^(?P<attrs>[a-z_][a-z0-9_.]*?)(?:\[(?P<index>\d+)(?::(?P<fmt>f8|f4))?\])?$')
 
 
-class LayoutMismatch(ValueError):
+class LayoutMismatch(Exception):
     """A message does not share the prototype's layout."""
 
 
+class FieldError(Exception):
+    """A message does not have a field asked for, or not of a supported kind."""
+
+
 def _resolve(msg, path: str):
+    """(object holding the leaf, leaf name, index or None, byte-array format or None)."""
     m = _PATH.match(path)
     if not m:
-        raise ValueError(f'bad field path {path!r}')
+        raise FieldError(f'bad field path {path!r}')
     *parents, leaf = m['attrs'].split('.')
     obj = msg
-    for name in parents:
-        obj = getattr(obj, name)
-    return obj, leaf, m['index'], m['fmt']
+    for name in (*parents, leaf):
+        if name not in getattr(obj, '__dataclass_fields__', ()):
+            raise FieldError(f'{path}: {type(obj).__name__} has no field {name}')
+        parent, obj = obj, getattr(obj, name)
+    index, fmt = m['index'], m['fmt']
+    if index is not None:
+        end = int(index) + (_FORMATS[fmt][1] if fmt else 1)
+        if not hasattr(obj, '__len__') or len(obj) < end:
+            raise FieldError(f'{path}: {leaf} has {len(obj) if hasattr(obj, "__len__") else "no"}'
+                             f' entries, the field needs {end}')
+    return parent, leaf, index, fmt
 
 
 def _field_format(msg, path: str) -> str:
@@ -58,7 +73,7 @@ def _field_format(msg, path: str) -> str:
         return 'u4'
     if leaf == 'sec':
         return 'i4'
-    raise ValueError(f'{path}: only float64 fields, stamps and byte-array numbers are supported')
+    raise FieldError(f'{path}: only float64 fields, stamps and byte-array numbers are supported')
 
 
 def get_field(msg, path: str) -> float:
@@ -94,7 +109,7 @@ class FixedLayout:
         self.proto = np.frombuffer(bytes(typestore.serialize_cdr(prototype, self.msgtype)),
                                    np.uint8)
         if bytes(self.proto[:2]) != b'\x00\x01':
-            raise ValueError('expected little-endian CDR')
+            raise FieldError('expected little-endian CDR')
         self.fields: dict[str, tuple[int, str]] = {}
         mask = np.ones(self.proto.size, dtype=bool)
         for path in paths:
@@ -107,7 +122,7 @@ class FixedLayout:
             diff = np.nonzero(np.frombuffer(raw, np.uint8) != self.proto)[0]
             if len(raw) != self.proto.size or off < 0 or (
                     diff.size and (diff.min() < off or diff.max() >= off + size)):
-                raise ValueError(f'{path}: could not locate the field in {self.msgtype}')
+                raise FieldError(f'{path}: could not locate the field in {self.msgtype}')
             self.fields[path] = (off, fmt)
             mask[off:off + size] = False
         self._fixed = mask
@@ -121,19 +136,21 @@ class FixedLayout:
     def size(self) -> int:
         return int(self.proto.size)
 
-    def decode(self, raws: Sequence[bytes]) -> dict[str, np.ndarray]:
-        """Columns of every field for all ``raws``; raises :class:`LayoutMismatch`.
+    def decode(self, rows: np.ndarray | Sequence[bytes]) -> dict[str, np.ndarray]:
+        """Columns of every field for the messages ``rows`` (n, length); raises LayoutMismatch.
 
         Messages may carry up to 7 bytes of zero padding after the prototype's
-        length: middlewares pad CDR to a word boundary, rosbags does not.
+        length: middlewares pad CDR to a word boundary, rosbags does not. A
+        sequence of messages must share one length, or it raises LayoutMismatch.
         """
-        n = len(raws)
-        length = len(raws[0]) if n else self.size
-        blob = b''.join(raws)
-        if (len(blob) != n * length or any(len(r) != length for r in raws)
-                or not self.size <= length < self.size + 8):
+        if not isinstance(rows, np.ndarray):
+            length = len(rows[0]) if len(rows) else self.size
+            if any(len(r) != length for r in rows):
+                raise LayoutMismatch(f'{self.msgtype}: messages differ in length')
+            rows = np.frombuffer(b''.join(rows), np.uint8).reshape(len(rows), length)
+        n, length = rows.shape
+        if not self.size <= length < self.size + 8:
             raise LayoutMismatch(f'{self.msgtype}: messages differ in length')
-        rows = np.frombuffer(blob, np.uint8).reshape(n, length)
         if length > self.size and rows[:, self.size:].any():
             raise LayoutMismatch(f'{self.msgtype}: messages run past the prototype')
         rows = rows[:, :self.size]
@@ -148,8 +165,11 @@ class FixedLayout:
                 _FORMATS[fmt][0]).ravel()
         return out
 
-    def encode(self, columns: Mapping[str, np.ndarray]) -> list[memoryview]:
-        """One serialized message per row; fields not given keep the prototype's value."""
+    def encode(self, columns: Mapping[str, np.ndarray]) -> np.ndarray:
+        """Serialized messages, one per row of the (n, size) uint8 result.
+
+        Fields not given keep the prototype's value.
+        """
         n = len(next(iter(columns.values()))) if columns else 0
         rows = np.tile(self.proto, (n, 1))
         for path, values in columns.items():
@@ -157,5 +177,4 @@ class FixedLayout:
             pack, size, _ = _FORMATS[fmt]
             col = np.asarray(values).astype(pack, copy=False).reshape(n, 1)
             rows[:, off:off + size] = col.view(np.uint8)
-        flat = memoryview(rows.reshape(-1).tobytes())
-        return [flat[k * self.size:(k + 1) * self.size] for k in range(n)]
+        return rows

@@ -1,0 +1,651 @@
+"""MCAP files in bulk: chunks built and parsed with numpy, every CRC written and checked.
+
+A replay moves about a hundred thousand messages per ten seconds of trial, and
+doing that one Python call per message (rosbags, mcap) is what used to take
+its time. Here a topic's messages are rows of one uint8 array, and a chunk's
+message records are laid out, or picked out, by numpy indexing.
+
+What is written (MCAP spec, https://mcap.dev/spec, as ``ros2 bag`` reads it):
+profile ``ros2``; schemas and channels at the head of the first chunk and again
+in the summary; zstd chunks of about 1 MiB with their uncompressed CRC; one
+message index per channel after each chunk; a data-section CRC in DataEnd;
+chunk indexes, a metadata index, statistics and summary offsets; a summary CRC
+in the footer.
+
+What is checked on reading, before any message is used: the magic at both
+ends; every record's length against its container; each chunk's CRC and size;
+the data-section and summary CRCs; that each chunk's time range is that of
+its messages; that the summary (statistics, chunk indexes, summary offsets)
+agrees with what the data section holds. A file whose writer left the CRCs at
+zero is read all the same and reported in :attr:`McapContents.unchecked`.
+Every problem is a :class:`McapError` with one line of text.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import struct
+import zlib
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import zstandard
+
+MAGIC = b'\x89MCAP0\r\n'
+HEADER, FOOTER, SCHEMA, CHANNEL, MESSAGE, CHUNK, MESSAGE_INDEX, CHUNK_INDEX = 1, 2, 3, 4, 5, 6, 7, 8
+ATTACHMENT, ATTACHMENT_INDEX, STATISTICS, METADATA, METADATA_INDEX = 9, 10, 11, 12, 13
+SUMMARY_OFFSET, DATA_END = 14, 15
+CHUNK_BYTES = 1 << 20   # the chunk size rosbags and the ros2 mcap plugin default to
+MESSAGE_HEAD = 31       # opcode, length, channel id, sequence, log time, publish time
+FOOTER_BYTES = 1 + 8 + 20
+ZSTD_LEVEL = 1          # a fifth larger than level 3, half the time
+
+
+class McapError(Exception):
+    """A file that is not a sound MCAP file; the message is the problem, in one line."""
+
+
+# --- little-endian primitives ------------------------------------------------------------------
+
+def _str(s: str) -> bytes:
+    b = s.encode()
+    return struct.pack('<I', len(b)) + b
+
+
+def _map(d: dict) -> bytes:
+    body = b''.join(_str(k) + _str(v) for k, v in d.items())
+    return struct.pack('<I', len(body)) + body
+
+
+def record(op: int, body: bytes) -> bytes:
+    return struct.pack('<BQ', op, len(body)) + body
+
+
+class _Fields:
+    """Reads the fields of one record body; running off its end is a McapError."""
+
+    def __init__(self, buf, start: int, end: int, what: str) -> None:
+        self.buf, self.pos, self.end, self.what = buf, start, end, what
+
+    def _take(self, n: int) -> int:
+        p = self.pos
+        if n < 0 or p + n > self.end:
+            raise McapError(f'{self.what} is shorter than its fields')
+        self.pos = p + n
+        return p
+
+    def u(self, fmt: str):
+        return struct.unpack_from('<' + fmt, self.buf, self._take(struct.calcsize('<' + fmt)))[0]
+
+    def raw(self, n: int) -> bytes:
+        p = self._take(n)
+        return bytes(self.buf[p:p + n])
+
+    def string(self) -> str:
+        try:
+            return self.raw(self.u('I')).decode()
+        except UnicodeDecodeError:
+            raise McapError(f'{self.what} has a string that is not UTF-8') from None
+
+    def strmap(self) -> dict:
+        n = self.u('I')
+        end = self.pos + n
+        if end > self.end:
+            raise McapError(f'{self.what} is shorter than its fields')
+        out = {}
+        while self.pos < end:
+            k = self.string()
+            out[k] = self.string()
+        if self.pos != end:
+            raise McapError(f'{self.what} has a map that overruns its length')
+        return out
+
+
+# --- writing -----------------------------------------------------------------------------------
+
+@dataclasses.dataclass
+class ChannelOut:
+    """One channel to write: its messages as rows (fixed size) or a list (any size).
+
+    ``log_time_ns`` is also each message's publish time; ``order`` is a key
+    per message giving its place in the file (smaller first, unique overall).
+    """
+
+    topic: str
+    schema_name: str
+    schema_encoding: str
+    schema_data: bytes
+    message_encoding: str
+    metadata: dict
+    log_time_ns: np.ndarray
+    order: np.ndarray
+    rows: np.ndarray | None = None
+    raws: Sequence[bytes] | None = None
+
+    def __len__(self) -> int:
+        return int(self.log_time_ns.size)
+
+    def sizes(self) -> np.ndarray:
+        if self.rows is not None:
+            return np.full(len(self), self.rows.shape[1], np.int64)
+        return np.array([len(r) for r in self.raws], np.int64)
+
+
+def _message_records(cid: int, ch: ChannelOut, pick: np.ndarray) -> np.ndarray:
+    """The message records of ``ch``'s messages ``pick`` (fixed size), as (m, 31 + size) uint8."""
+    size = ch.rows.shape[1]
+    dt = np.dtype([('op', 'u1'), ('len', '<u8'), ('cid', '<u2'), ('seq', '<u4'),
+                   ('log', '<u8'), ('pub', '<u8'), ('data', 'u1', (size,))])
+    rec = np.empty(pick.size, dt)
+    rec['op'] = MESSAGE
+    rec['len'] = 22 + size
+    rec['cid'] = cid
+    rec['seq'] = 0
+    rec['log'] = ch.log_time_ns[pick]
+    rec['pub'] = ch.log_time_ns[pick]
+    rec['data'] = ch.rows[pick]
+    return rec.view(np.uint8).reshape(pick.size, dt.itemsize)
+
+
+def write_mcap(path: Path, channels: Sequence[ChannelOut], metadata: dict[str, dict],
+               library: str, progress: Callable[[float], None] | None = None) -> None:
+    """Write ``channels`` into a new MCAP file at ``path`` (profile ros2), with every CRC."""
+    schemas: dict[tuple, int] = {}
+    head = []
+    for k, ch in enumerate(channels):
+        key = (ch.schema_name, ch.schema_encoding, ch.schema_data)
+        if key not in schemas:
+            schemas[key] = len(schemas) + 1
+            head.append(record(SCHEMA, struct.pack('<H', schemas[key]) + _str(ch.schema_name)
+                               + _str(ch.schema_encoding) + struct.pack('<I', len(ch.schema_data))
+                               + ch.schema_data))
+        head.append(record(CHANNEL, struct.pack('<HH', k + 1, schemas[key])
+                           + _str(ch.topic) + _str(ch.message_encoding) + _map(ch.metadata)))
+    schema_recs = [r for r in head if r[0] == SCHEMA]
+    channel_recs = [r for r in head if r[0] == CHANNEL]
+    head_bytes = b''.join(head)
+
+    # Every message in file order: which channel, which of its messages, where it starts.
+    cids = np.concatenate([np.full(len(ch), k + 1, np.int64) for k, ch in enumerate(channels)])
+    index = np.concatenate([np.arange(len(ch)) for ch in channels])
+    keys = np.concatenate([np.asarray(ch.order, np.int64) for ch in channels])
+    times = np.concatenate([np.asarray(ch.log_time_ns, np.int64) for ch in channels])
+    lengths = np.concatenate([ch.sizes() for ch in channels]) + MESSAGE_HEAD
+    order = np.argsort(keys, kind='stable')
+    cids, index, times, lengths = cids[order], index[order], times[order], lengths[order]
+    ends = len(head_bytes) + np.cumsum(lengths)
+    starts = ends - lengths
+    # Chunks as rosbags and the ros2 plugin cut them: closed by the message that passes 1 MiB.
+    bounds = [0]
+    base = 0
+    while bounds[-1] < ends.size:
+        nxt = int(np.searchsorted(ends, base + CHUNK_BYTES, side='right')) + 1
+        bounds.append(min(nxt, ends.size))
+        base = int(ends[bounds[-1] - 1])
+
+    out = [MAGIC, record(HEADER, _str('ros2') + _str(library))]
+    pos = sum(map(len, out))
+    crc = zlib.crc32(b''.join(out))
+    chunk_index = []
+    compressor = zstandard.ZstdCompressor(level=ZSTD_LEVEL)
+    counts = np.bincount(cids, minlength=len(channels) + 1)
+    for j in range(len(bounds) - 1):
+        a, b = bounds[j], bounds[j + 1]
+        lo = 0 if j == 0 else int(starts[a])
+        hi = int(ends[b - 1]) if b > a else len(head_bytes)
+        buf = np.empty(hi - lo, np.uint8)
+        if j == 0:
+            buf[:len(head_bytes)] = np.frombuffer(head_bytes, np.uint8)
+        offs = starts[a:b] - lo
+        msg_index = []
+        for k, ch in enumerate(channels):
+            mine = np.nonzero(cids[a:b] == k + 1)[0]
+            if not mine.size:
+                continue
+            at = offs[mine]
+            pick = index[a:b][mine]
+            if ch.rows is not None:
+                recs = _message_records(k + 1, ch, pick)
+                buf[at[:, None] + np.arange(recs.shape[1])] = recs
+            else:
+                for o, m in zip(at.tolist(), pick.tolist()):
+                    t = int(ch.log_time_ns[m])
+                    r = record(MESSAGE, struct.pack('<HIQQ', k + 1, 0, t, t) + bytes(ch.raws[m]))
+                    buf[o:o + len(r)] = np.frombuffer(r, np.uint8)
+            pairs = np.empty((mine.size, 2), '<u8')
+            pairs[:, 0] = times[a:b][mine]
+            pairs[:, 1] = at
+            msg_index.append((k + 1, record(MESSAGE_INDEX, struct.pack('<HI', k + 1, pairs.nbytes)
+                                            + pairs.tobytes())))
+        data = buf.tobytes()
+        packed = compressor.compress(data)
+        t0, t1 = (int(times[a:b].min()), int(times[a:b].max())) if b > a else (0, 0)
+        chunk = record(CHUNK, struct.pack('<QQQI', t0, t1, len(data), zlib.crc32(data))
+                       + _str('zstd') + struct.pack('<Q', len(packed)) + packed)
+        chunk_start = pos
+        pieces = [chunk]
+        pos += len(chunk)
+        index_offsets = b''
+        for cid, rec in msg_index:
+            index_offsets += struct.pack('<HQ', cid, pos)
+            pieces.append(rec)
+            pos += len(rec)
+        chunk_index.append(record(CHUNK_INDEX, struct.pack('<QQQQ', t0, t1, chunk_start, len(chunk))
+                                  + struct.pack('<I', len(index_offsets)) + index_offsets
+                                  + struct.pack('<Q', pos - chunk_start - len(chunk))
+                                  + _str('zstd') + struct.pack('<QQ', len(packed), len(data))))
+        for p in pieces:
+            crc = zlib.crc32(p, crc)
+        out.extend(pieces)
+        if progress is not None:
+            progress((j + 1) / (len(bounds) - 1))
+
+    meta_index = []
+    for name, values in metadata.items():
+        rec = record(METADATA, _str(name) + _map(values))
+        meta_index.append(record(METADATA_INDEX, struct.pack('<QQ', pos, len(rec)) + _str(name)))
+        crc = zlib.crc32(rec, crc)
+        out.append(rec)
+        pos += len(rec)
+    out.append(record(DATA_END, struct.pack('<I', crc)))
+    pos += len(out[-1])
+
+    summary_start = pos
+    summary, groups = [], []
+    for op, recs in ((SCHEMA, schema_recs), (CHANNEL, channel_recs), (CHUNK_INDEX, chunk_index),
+                     (METADATA_INDEX, meta_index)):
+        if recs:
+            body = b''.join(recs)
+            groups.append(record(SUMMARY_OFFSET, struct.pack('<BQQ', op, pos, len(body))))
+            summary.append(body)
+            pos += len(body)
+    per_channel = b''.join(struct.pack('<HQ', k, int(counts[k]))
+                           for k in range(1, len(channels) + 1))
+    span = (int(times.min()), int(times.max())) if times.size else (0, 0)
+    stats = record(STATISTICS, struct.pack('<QHIIIIQQI', int(counts.sum()), len(schemas),
+                                           len(channels), 0, len(metadata), len(bounds) - 1,
+                                           *span, len(per_channel)) + per_channel)
+    groups.append(record(SUMMARY_OFFSET, struct.pack('<BQQ', STATISTICS, pos, len(stats))))
+    summary.append(stats)
+    pos += len(stats)
+    summary.extend(groups)
+    footer_head = struct.pack('<BQQQ', FOOTER, 20, summary_start, pos)
+    summary_crc = zlib.crc32(footer_head, zlib.crc32(b''.join(summary)))
+    out.extend(summary)
+    out.append(footer_head + struct.pack('<I', summary_crc) + MAGIC)
+    with open(path, 'xb') as f:
+        f.writelines(out)
+
+
+# --- reading -----------------------------------------------------------------------------------
+
+@dataclasses.dataclass
+class ChannelIn:
+    """One channel read: its messages in log-time order (stable, as rosbags yields them)."""
+
+    topic: str
+    schema_name: str
+    message_encoding: str
+    count: int = 0
+    log_time_ns: np.ndarray | None = None
+    rows: np.ndarray | None = None          # (n, size) uint8 where every message has one size
+    raws: list | None = None                # otherwise, one bytes per message
+
+
+@dataclasses.dataclass
+class McapContents:
+    library: str
+    channels: dict[int, ChannelIn]
+    unchecked: list[str]                    # what carries no CRC (empty: everything checked)
+
+
+def _decompress(compression: str, data: bytes, size: int, what: str) -> bytes:
+    try:
+        if compression == '':
+            out = data
+        elif compression == 'zstd':
+            out = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+        elif compression == 'lz4':
+            import lz4.frame
+            out = lz4.frame.decompress(data)
+        else:
+            raise McapError(f'{what} has unsupported compression {compression!r}')
+    except (zstandard.ZstdError, RuntimeError) as exc:  # lz4.frame raises RuntimeError
+        raise McapError(f'{what} does not decompress ({exc})') from None
+    if len(out) != size:
+        raise McapError(f'{what} decompresses to {len(out)} bytes, its header says {size}')
+    return out
+
+
+class _Chunk:
+    __slots__ = ('start', 'length', 't0', 't1', 'size', 'crc', 'compression', 'packed')
+
+
+def _walk(buf, start: int, end: int, what: str):
+    """(opcode, body start, body end) of each record in buf[start:end], in order."""
+    unpack = struct.unpack_from
+    p = start
+    while p < end:
+        if p + 9 > end:
+            raise McapError(f'{what}: a record header at byte {p} runs past the end')
+        op, n = unpack('<BQ', buf, p)
+        if n > end - p - 9:
+            raise McapError(f'{what}: the record at byte {p} (opcode 0x{op:02x}) is {n} bytes '
+                            f'long, past the end at byte {end}')
+        yield op, p + 9, p + 9 + n
+        p += 9 + n
+
+
+def _message_starts(buf: bytes, what: str, on_record) -> np.ndarray:
+    """Start offsets of the message records in a chunk's records; others go to ``on_record``."""
+    starts = []
+    add = starts.append
+    unpack = struct.unpack_from
+    p, end = 0, len(buf)
+    while p < end:
+        if p + 9 > end:
+            raise McapError(f'{what}: a record header at byte {p} runs past the chunk end')
+        op, n = unpack('<BQ', buf, p)
+        if n > end - p - 9:
+            raise McapError(f'{what}: the record at byte {p} (opcode 0x{op:02x}) is {n} bytes '
+                            f'long, past the chunk end at byte {end}')
+        if op == MESSAGE:
+            if n < 22:
+                raise McapError(f'{what}: the message record at byte {p} is {n} bytes long, '
+                                f'shorter than its header')
+            add(p)
+        else:
+            on_record(op, p + 9, p + 9 + n)
+        p += 9 + n
+    return np.array(starts, np.int64)
+
+
+def _numbers(buf: np.ndarray, at: np.ndarray, fmt: str) -> np.ndarray:
+    """The little-endian numbers of format ``fmt`` at byte offsets ``at`` of ``buf``, as int64."""
+    size = np.dtype(fmt).itemsize
+    return buf[at[:, None] + np.arange(size)].view(fmt).ravel().astype(np.int64)
+
+
+def _seconds(t_ns: int, t0_ns: int) -> str:
+    return f'{(t_ns - t0_ns) * 1e-9:.3f} s'
+
+
+def read_mcap(path: Path, wanted: Callable[[str], bool],
+              progress: Callable[[float], None] | None = None) -> McapContents:
+    """Every channel of the MCAP file at ``path``, the messages of ``wanted`` topics decoded.
+
+    Raises :class:`McapError` for anything the module docstring lists.
+    """
+    data = Path(path).read_bytes()
+    size = len(data)
+    if size < 2 * len(MAGIC) + FOOTER_BYTES or data[:8] != MAGIC:
+        raise McapError('not an MCAP file (no MCAP magic at its start)')
+    if data[-8:] != MAGIC:
+        raise McapError('no MCAP magic at its end: the file is truncated or was never closed')
+    footer_at = size - 8 - FOOTER_BYTES
+    op, n, summary_start, summary_offset_start, summary_crc = struct.unpack_from(
+        '<BQQQI', data, footer_at)
+    if op != FOOTER or n != 20:
+        raise McapError(f'no footer record at byte {footer_at}')
+
+    schemas: dict[int, tuple] = {}
+    channels: dict[int, ChannelIn] = {}
+    library = ''
+    unchecked: list[str] = []
+
+    def define(buf, op, a, b, where):
+        f = _Fields(buf, a, b, where)
+        if op == SCHEMA:
+            sid = f.u('H')
+            value = (f.string(), f.string(), f.raw(f.u('I')))
+            if schemas.setdefault(sid, value) != value:
+                raise McapError(f'{where}: schema {sid} is defined twice, differently')
+        elif op == CHANNEL:
+            cid, sid = f.u('H'), f.u('H')
+            topic, encoding, _ = f.string(), f.string(), f.strmap()
+            if sid not in schemas:
+                raise McapError(f'{where}: channel {cid} ({topic}) names schema {sid}, '
+                                f'which is not defined before it')
+            ch = channels.setdefault(cid, ChannelIn(topic, schemas[sid][0], encoding))
+            if (ch.topic, ch.schema_name, ch.message_encoding) != (topic, schemas[sid][0],
+                                                                  encoding):
+                raise McapError(f'{where}: channel {cid} is defined twice, differently')
+
+    chunks: list[_Chunk] = []
+    top_messages: list[int] = []
+    msg_index_at: dict[int, int] = {}   # file offset of each message index record -> channel
+    data_end_at = None
+    data_crc = 0
+    for op, a, b in _walk(data, 8, footer_at, 'file'):
+        where = f'record at byte {a - 9}'
+        if a == 17:
+            if op != HEADER:
+                raise McapError(f'the first record (opcode 0x{op:02x}) is not a header')
+            f = _Fields(data, a, b, 'the header')
+            profile, library = f.string(), f.string()
+            if profile != 'ros2':
+                raise McapError(f'profile {profile!r}, not a ROS 2 bag (profile ros2)')
+        elif op in (SCHEMA, CHANNEL):
+            define(data, op, a, b, where)
+        elif op == MESSAGE:
+            top_messages.append(a - 9)
+        elif op == CHUNK:
+            f = _Fields(data, a, b, f'the chunk at byte {a - 9}')
+            c = _Chunk()
+            c.start, c.length = a - 9, b - a + 9
+            c.t0, c.t1, c.size, c.crc = f.u('Q'), f.u('Q'), f.u('Q'), f.u('I')
+            c.compression = f.string()
+            n_packed = f.u('Q')
+            p = f._take(n_packed)
+            if f.pos != b:
+                raise McapError(f'the chunk at byte {c.start}: its data ends at byte {f.pos}, '
+                                f'its record at byte {b}')
+            c.packed = (p, n_packed)
+            chunks.append(c)
+        elif op == MESSAGE_INDEX:
+            msg_index_at[a - 9] = struct.unpack_from('<H', data, a)[0] if b - a >= 2 else -1
+        elif op == DATA_END:
+            if b - a != 4:
+                raise McapError(f'the data-end record at byte {a - 9} is {b - a} bytes, not 4')
+            data_end_at = a - 9
+            data_crc = struct.unpack_from('<I', data, a)[0]
+            break
+        elif op in (FOOTER, CHUNK_INDEX, STATISTICS, SUMMARY_OFFSET):
+            raise McapError(f'a summary record (opcode 0x{op:02x}) at byte {a - 9}, before the '
+                            f'data-end record')
+    if data_end_at is None:
+        raise McapError('no data-end record: the file is truncated or damaged')
+    if data_crc:
+        got = zlib.crc32(memoryview(data)[:data_end_at])
+        if got != data_crc:
+            raise McapError(f'data-section CRC mismatch (stored 0x{data_crc:08x}, bytes give '
+                            f'0x{got:08x}): the file is damaged')
+    else:
+        unchecked.append('data section')
+    summary_at = data_end_at + 13
+    _check_summary(data, summary_at, footer_at, summary_start, summary_offset_start,
+                   summary_crc, unchecked)
+
+    # Chunks: CRC, size, records, time range.
+    views = []
+    t_first = min((c.t0 for c in chunks), default=0)
+    for j, c in enumerate(chunks):
+        what = (f'chunk {j + 1} of {len(chunks)} (byte {c.start}, '
+                f'{_seconds(c.t0, t_first)} to {_seconds(c.t1, t_first)})')
+        p, n_packed = c.packed
+        raw = _decompress(c.compression, data[p:p + n_packed], c.size, what)
+        if c.crc:
+            got = zlib.crc32(raw)
+            if got != c.crc:
+                raise McapError(f'{what}: CRC mismatch (stored 0x{c.crc:08x}, its data gives '
+                                f'0x{got:08x}): the chunk is damaged')
+        elif 'chunks' not in unchecked:
+            unchecked.append('chunks')
+
+        def inner(op, a, b, what=what, raw=raw):
+            if op in (SCHEMA, CHANNEL):
+                define(raw, op, a, b, f'{what}, record at byte {a - 9}')
+            elif op not in (METADATA, ATTACHMENT) and op < 0x80:
+                raise McapError(f'{what}: a record of opcode 0x{op:02x} inside the chunk')
+
+        starts = _message_starts(raw, what, inner)
+        arr = np.frombuffer(raw, np.uint8)
+        cid = _numbers(arr, starts + 9, '<u2')
+        log = _numbers(arr, starts + 15, '<u8')
+        if starts.size and (log.min() != c.t0 or log.max() != c.t1):
+            raise McapError(f'{what}: its messages are logged from {log.min()} to {log.max()} '
+                            f'ns, its header says {c.t0} to {c.t1} ns')
+        views.append((arr, starts, cid, log))
+        if progress is not None:
+            progress((j + 1) / max(len(chunks), 1))
+    if top_messages:
+        arr = np.frombuffer(data, np.uint8)
+        starts = np.array(top_messages, np.int64)
+        views.append((arr, starts, _numbers(arr, starts + 9, '<u2'),
+                      _numbers(arr, starts + 15, '<u8')))
+
+    # The summary, checked against what the data section holds.
+    stats = None
+    chunk_index = []
+    offsets = {}
+    first_of = {}
+    for op, a, b in _walk(data, summary_at, footer_at, 'summary'):
+        where = f'summary record at byte {a - 9}'
+        first_of.setdefault(op, a - 9)
+        if op in (SCHEMA, CHANNEL):
+            known = set(channels) if op == CHANNEL else set(schemas)
+            define(data, op, a, b, where)
+            if op == CHANNEL and (set(channels) - known):
+                raise McapError(f'{where}: channel {max(set(channels) - known)} is in the '
+                                f'summary but not in the data')
+        elif op == CHUNK_INDEX:
+            f = _Fields(data, a, b, where)
+            entry = [f.u('Q'), f.u('Q'), f.u('Q'), f.u('Q')]
+            n_off = f.u('I')
+            ends = f.pos + n_off
+            idx = {}
+            while f.pos < ends:
+                cid = f.u('H')
+                idx[cid] = f.u('Q')
+            entry += [idx, f.u('Q'), f.string(), f.u('Q'), f.u('Q')]
+            chunk_index.append(entry)
+        elif op == STATISTICS:
+            f = _Fields(data, a, b, where)
+            stats = [f.u('Q'), f.u('H'), f.u('I'), f.u('I'), f.u('I'), f.u('I'), f.u('Q'),
+                     f.u('Q')]
+            n_per = f.u('I')
+            ends = f.pos + n_per
+            per = {}
+            while f.pos < ends:
+                cid = f.u('H')
+                per[cid] = f.u('Q')
+            stats.append(per)
+        elif op == SUMMARY_OFFSET:
+            f = _Fields(data, a, b, where)
+            group = f.u('B')
+            offsets[group] = (f.u('Q'), f.u('Q'))
+    for op, (start, length) in offsets.items():
+        group = [(o, a - 9, b) for o, a, b in _walk(data, summary_at, footer_at, 'summary')
+                 if o == op]
+        if not group or (group[0][1], group[-1][2] - group[0][1]) != (start, length):
+            raise McapError(f'the summary offset of opcode 0x{op:02x} says bytes {start}+{length}, '
+                            f'the summary holds them at '
+                            + (f'{group[0][1]}+{group[-1][2] - group[0][1]}' if group else
+                               'no byte'))
+
+    counts = {cid: 0 for cid in channels}
+    for _, _, cid, _ in views:
+        ids, n = np.unique(cid, return_counts=True)
+        for i, k in zip(ids.tolist(), n.tolist()):
+            if i not in channels:
+                raise McapError(f'{k} message(s) on channel {i}, which is never defined')
+            counts[i] += k
+    for i, k in counts.items():
+        channels[i].count = k
+
+    _check_index(chunks, chunk_index, msg_index_at, stats, channels, schemas, views,
+                 bool(summary_start))
+
+    for i, ch in channels.items():
+        if not wanted(ch.topic) or not ch.count:
+            continue
+        logs, sizes, pieces = [], [], []
+        for arr, starts, cid, log in views:
+            mine = starts[cid == i]
+            if not mine.size:
+                continue
+            n = _numbers(arr, mine + 1, '<u8') - 22
+            logs.append(log[cid == i])
+            sizes.append(n)
+            pieces.append((arr, mine + MESSAGE_HEAD, n))
+        log = np.concatenate(logs)
+        n = np.concatenate(sizes)
+        order = np.argsort(log, kind='stable')
+        ch.log_time_ns = log[order]
+        if np.all(n == n[0]):
+            width = int(n[0])
+            rows = np.concatenate([arr[at[:, None] + np.arange(width)] for arr, at, _ in pieces])
+            ch.rows = rows[order]
+        else:
+            raws = [bytes(arr[a:a + k]) for arr, at, nn in pieces
+                    for a, k in zip(at.tolist(), nn.tolist())]
+            ch.raws = [raws[k] for k in order.tolist()]
+    return McapContents(library, channels, unchecked)
+
+
+def _check_summary(data, summary_at, footer_at, summary_start, summary_offset_start,
+                   summary_crc, unchecked) -> None:
+    if summary_start not in (0, summary_at) or (summary_start == 0 and summary_at != footer_at):
+        raise McapError(f'the footer puts the summary at byte {summary_start}, the data ends '
+                        f'at byte {summary_at}')
+    if summary_offset_start and not summary_at <= summary_offset_start <= footer_at:
+        raise McapError(f'the footer puts the summary offsets at byte {summary_offset_start}, '
+                        f'outside the summary (bytes {summary_at} to {footer_at})')
+    if summary_crc:
+        got = zlib.crc32(memoryview(data)[summary_at:footer_at + 1 + 8 + 16])
+        if got != summary_crc:
+            raise McapError(f'summary CRC mismatch (stored 0x{summary_crc:08x}, bytes give '
+                            f'0x{got:08x}): the file is damaged')
+    elif summary_start:
+        unchecked.append('summary')
+
+
+def _check_index(chunks, chunk_index, msg_index_at, stats, channels, schemas, views,
+                 has_summary) -> None:
+    """The chunk indexes and statistics agree with the chunks and messages found."""
+    if has_summary and stats is None:
+        raise McapError('the summary has no statistics record')
+    if chunk_index or (has_summary and chunks):
+        if len(chunk_index) != len(chunks):
+            raise McapError(f'the summary indexes {len(chunk_index)} chunk(s), the data holds '
+                            f'{len(chunks)}')
+        for j, (c, e) in enumerate(zip(chunks, chunk_index)):
+            t0, t1, start, length, idx, idx_len, compression, packed, size = e
+            mine = (c.t0, c.t1, c.start, c.length, c.compression, c.packed[1], c.size)
+            theirs = (t0, t1, start, length, compression, packed, size)
+            if mine != theirs:
+                raise McapError(f'chunk {j + 1}: its index says (start ns, end ns, byte, length, '
+                                f'compression, packed, size) {theirs}, the chunk {mine}')
+            for cid, at in idx.items():
+                if msg_index_at.get(at) != cid:
+                    raise McapError(f'chunk {j + 1}: its index puts the message index of '
+                                    f'channel {cid} at byte {at}, where there is none')
+    if stats is None:
+        return
+    total, n_schemas, n_channels, _, _, n_chunks, t0, t1, per = stats
+    counted = {cid: ch.count for cid, ch in channels.items()}
+    for cid in sorted(set(per) | set(counted)):
+        if per.get(cid, 0) != counted.get(cid, 0):
+            name = f'topic {channels[cid].topic}' if cid in channels else f'channel {cid}'
+            raise McapError(f'{name}: {per.get(cid, 0)} messages in the statistics, '
+                            f'{counted.get(cid, 0)} in the data')
+    logs = [log for _, _, _, log in views if log.size]
+    span = (min(int(x.min()) for x in logs), max(int(x.max()) for x in logs)) if logs else (0, 0)
+    checks = [('messages', total, sum(counted.values())), ('chunks', n_chunks, len(chunks)),
+              ('channels', n_channels, len(channels)), ('schemas', n_schemas, len(schemas))]
+    if logs:  # writers differ in what an empty file's time range is
+        checks += [('first log time ns', t0, span[0]), ('last log time ns', t1, span[1])]
+    for name, said, found in checks:
+        if said != found:
+            raise McapError(f'{name}: {said} in the statistics, {found} in the data')

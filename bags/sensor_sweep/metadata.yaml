@@ -25,14 +25,12 @@ rosbag2_bagfile_information:
       offered_qos_profiles: []
       serialization_format: cdr
       type: sensor_msgs/msg/PointCloud2
-      type_description_hash: 
-        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+      type_description_hash: RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
   - message_count: 2800
     topic_metadata:
       name: /calibration/applied_forces
       offered_qos_profiles: []
       serialization_format: cdr
       type: sensor_msgs/msg/PointCloud2
-      type_description_hash: 
-        RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
+      type_description_hash: RIHS01_9198cabf7da3796ae6fe19c4cb3bdd3525492988c70522628af5daa124bae2b5
   version: 9

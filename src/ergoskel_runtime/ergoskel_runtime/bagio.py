@@ -17,7 +17,6 @@ renamed into place only once it is complete.
 from __future__ import annotations
 
 import contextlib
-import io
 import logging
 import os
 import shutil
@@ -26,7 +25,6 @@ from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
-import ruamel.yaml
 import yaml
 from rosbags.serde import SerdeError
 
@@ -37,6 +35,9 @@ from .topics import STAMP_FIELDS, TYPESTORE, Topic
 Progress = Callable[[str, float], None]
 LOG = logging.getLogger('ergoskel')
 LIBRARY = 'ergoskel'
+# libyaml where PyYAML has it: the pure-Python parser and emitter take tens of ms per bag.
+_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+_DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
 
 
 class BagError(Exception):
@@ -58,7 +59,7 @@ def _metadata(bag: Path) -> dict:
     """The bag's ``metadata.yaml``, checked for what reading relies on."""
     meta_path = bag / 'metadata.yaml'
     try:
-        info = yaml.safe_load(meta_path.read_bytes())['rosbag2_bagfile_information']
+        info = yaml.load(meta_path.read_bytes(), Loader=_LOADER)['rosbag2_bagfile_information']
         files = [str(f) for f in info['relative_file_paths']]
         counts = {}
         for t in info['topics_with_message_count']:
@@ -68,7 +69,7 @@ def _metadata(bag: Path) -> dict:
         compression = info.get('compression_mode') or ''
         total = int(info['message_count'])
     except (yaml.YAMLError, UnicodeDecodeError, OSError, TypeError, KeyError, ValueError) as exc:
-        # yaml.safe_load decides the shape; these are how a wrong shape shows.
+        # the YAML parser decides the shape; these are how a wrong shape shows.
         raise BagError(f'{meta_path}: not a rosbag2 metadata file ({type(exc).__name__}: '
                        f'{exc})') from None
     if storage != 'mcap':
@@ -218,12 +219,8 @@ def _rosbag2_metadata(file: Path, topics: Sequence[tuple[str, str, int]], t0: in
 
 
 def _yaml(data: dict) -> str:
-    """YAML as rosbags emits it (ruamel, safe, block style), so the text is rosbags' own."""
-    out = io.StringIO()
-    emitter = ruamel.yaml.YAML(typ='safe')
-    emitter.default_flow_style = False
-    emitter.dump(data, out)
-    return out.getvalue()
+    """Block-style YAML with sorted keys, the text rosbags writes (up to line folding)."""
+    return yaml.dump(data, Dumper=_DUMPER, default_flow_style=False)
 
 
 def _channel(topic: str, msgtype: str, times, order, rows=None, raws=None) -> ChannelOut:

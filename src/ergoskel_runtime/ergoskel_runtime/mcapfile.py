@@ -133,7 +133,7 @@ class ChannelOut:
 
 
 def _message_records(cid: int, ch: ChannelOut, pick: np.ndarray) -> np.ndarray:
-    """The message records of ``ch``'s messages ``pick`` (fixed size), as (m, 31 + size) uint8."""
+    """The message records of ``ch``'s messages ``pick`` (fixed size), one structured item each."""
     size = ch.rows.shape[1]
     dt = np.dtype([('op', 'u1'), ('len', '<u8'), ('cid', '<u2'), ('seq', '<u4'),
                    ('log', '<u8'), ('pub', '<u8'), ('data', 'u1', (size,))])
@@ -145,7 +145,7 @@ def _message_records(cid: int, ch: ChannelOut, pick: np.ndarray) -> np.ndarray:
     rec['log'] = ch.log_time_ns[pick]
     rec['pub'] = ch.log_time_ns[pick]
     rec['data'] = ch.rows[pick]
-    return rec.view(np.uint8).reshape(pick.size, dt.itemsize)
+    return rec
 
 
 def write_mcap(path: Path, channels: Sequence[ChannelOut], metadata: dict[str, dict],
@@ -207,7 +207,7 @@ def write_mcap(path: Path, channels: Sequence[ChannelOut], metadata: dict[str, d
             pick = index[a:b][mine]
             if ch.rows is not None:
                 recs = _message_records(k + 1, ch, pick)
-                buf[at[:, None] + np.arange(recs.shape[1])] = recs
+                _every_byte(buf, recs.dtype)[at] = recs
             else:
                 for o, m in zip(at.tolist(), pick.tolist()):
                     t = int(ch.log_time_ns[m])
@@ -319,7 +319,7 @@ def _decompress(compression: str, data: bytes, size: int, what: str) -> bytes:
 
 
 class _Chunk:
-    __slots__ = ('start', 'length', 't0', 't1', 'size', 'crc', 'compression', 'packed')
+    __slots__ = ('start', 'length', 't0', 't1', 'size', 'crc', 'compression', 'packed', 'hint')
 
 
 def _walk(buf, start: int, end: int, what: str):
@@ -337,34 +337,73 @@ def _walk(buf, start: int, end: int, what: str):
         p += 9 + n
 
 
-def _message_starts(buf: bytes, what: str, on_record) -> np.ndarray:
-    """Start offsets of the message records in a chunk's records; others go to ``on_record``."""
-    starts = []
-    add = starts.append
+def _message_starts(buf: bytes, what: str, on_record, hint: np.ndarray) -> np.ndarray:
+    """Start offsets of the message records in a chunk's records; others go to ``on_record``.
+
+    This is the record-by-record walk of the chunk, made fast by ``hint``: the
+    offsets its message indexes claim. Wherever the walk stands on a claimed
+    offset, the run of claimed records that follow one another exactly (each a
+    message record, whose end is the next one's start) is taken in one numpy
+    step, which is what the walk would have done record by record; anywhere
+    else it steps one record. So a wrong or missing index costs speed only.
+    """
+    arr = np.frombuffer(buf, np.uint8)
+    end = len(buf)
+    h = np.sort(hint[(hint >= 0) & (hint <= end - MESSAGE_HEAD)])
+    h = h[np.append(True, h[1:] != h[:-1])] if h.size else h
+    if h.size:
+        n = _numbers(arr, h + 1, '<u8')
+        ok = (arr[h] == MESSAGE) & (n >= 22) & (n <= end - h - 9)
+        h, n = h[ok], n[ok]
+    nxt = h + 9 + n if h.size else h
+    breaks = np.nonzero(nxt[:-1] != h[1:])[0] if h.size else h
+    run_end = np.repeat(np.append(breaks, h.size - 1), np.diff(np.concatenate(
+        [[0], breaks + 1, [h.size]]))) if h.size else h
+    found = []
     unpack = struct.unpack_from
-    p, end = 0, len(buf)
+    p = 0
     while p < end:
+        k = int(np.searchsorted(h, p)) if h.size else 0
+        if k < h.size and h[k] == p:
+            j = int(run_end[k])
+            found.append(h[k:j + 1])
+            p = int(nxt[j])
+            continue
         if p + 9 > end:
             raise McapError(f'{what}: a record header at byte {p} runs past the chunk end')
-        op, n = unpack('<BQ', buf, p)
-        if n > end - p - 9:
-            raise McapError(f'{what}: the record at byte {p} (opcode 0x{op:02x}) is {n} bytes '
-                            f'long, past the chunk end at byte {end}')
+        op, n_rec = unpack('<BQ', buf, p)
+        if n_rec > end - p - 9:
+            raise McapError(f'{what}: the record at byte {p} (opcode 0x{op:02x}) is {n_rec} '
+                            f'bytes long, past the chunk end at byte {end}')
         if op == MESSAGE:
-            if n < 22:
-                raise McapError(f'{what}: the message record at byte {p} is {n} bytes long, '
+            if n_rec < 22:
+                raise McapError(f'{what}: the message record at byte {p} is {n_rec} bytes long, '
                                 f'shorter than its header')
-            add(p)
+            found.append(np.array([p], np.int64))
         else:
-            on_record(op, p + 9, p + 9 + n)
-        p += 9 + n
-    return np.array(starts, np.int64)
+            on_record(op, p + 9, p + 9 + n_rec)
+        p += 9 + n_rec
+    return np.concatenate(found) if found else np.zeros(0, np.int64)
 
 
-def _numbers(buf: np.ndarray, at: np.ndarray, fmt: str) -> np.ndarray:
+def _every_byte(buf, dtype) -> np.ndarray:
+    """A view of ``buf`` with one item of ``dtype`` starting at every byte (items overlap).
+
+    Indexing it with byte offsets reads (or writes) the items there in one numpy step.
+    """
+    dtype = np.dtype(dtype)
+    n = len(buf) - dtype.itemsize + 1
+    return np.ndarray((max(n, 0),), dtype, buffer=buf, offset=0, strides=(1,))
+
+
+def _numbers(buf, at: np.ndarray, fmt: str) -> np.ndarray:
     """The little-endian numbers of format ``fmt`` at byte offsets ``at`` of ``buf``, as int64."""
-    size = np.dtype(fmt).itemsize
-    return buf[at[:, None] + np.arange(size)].view(fmt).ravel().astype(np.int64)
+    return _every_byte(buf, fmt)[at].astype(np.int64)
+
+
+def _rows(buf, at: np.ndarray, width: int) -> np.ndarray:
+    """A copy of the ``width`` bytes at each offset ``at`` of ``buf``, one row each."""
+    return _every_byte(buf, f'V{width}')[at].view(np.uint8).reshape(at.size, width)
 
 
 def _seconds(t_ns: int, t0_ns: int) -> str:
@@ -442,9 +481,14 @@ def read_mcap(path: Path, wanted: Callable[[str], bool],
                 raise McapError(f'the chunk at byte {c.start}: its data ends at byte {f.pos}, '
                                 f'its record at byte {b}')
             c.packed = (p, n_packed)
+            c.hint = []
             chunks.append(c)
         elif op == MESSAGE_INDEX:
             msg_index_at[a - 9] = struct.unpack_from('<H', data, a)[0] if b - a >= 2 else -1
+            if chunks and b - a >= 6 and struct.unpack_from('<I', data, a + 2)[0] == b - a - 6 \
+                    and (b - a - 6) % 16 == 0:  # a hint to the walk only, so no error
+                pairs = np.frombuffer(data, '<u8', count=(b - a - 6) // 8, offset=a + 6)
+                chunks[-1].hint.append(pairs[1::2].astype(np.int64))
         elif op == DATA_END:
             if b - a != 4:
                 raise McapError(f'the data-end record at byte {a - 9} is {b - a} bytes, not 4')
@@ -489,7 +533,8 @@ def read_mcap(path: Path, wanted: Callable[[str], bool],
             elif op not in (METADATA, ATTACHMENT) and op < 0x80:
                 raise McapError(f'{what}: a record of opcode 0x{op:02x} inside the chunk')
 
-        starts = _message_starts(raw, what, inner)
+        starts = _message_starts(raw, what, inner, np.concatenate(c.hint) if c.hint
+                                 else np.zeros(0, np.int64))
         arr = np.frombuffer(raw, np.uint8)
         cid = _numbers(arr, starts + 9, '<u2')
         log = _numbers(arr, starts + 15, '<u8')
@@ -585,7 +630,7 @@ def read_mcap(path: Path, wanted: Callable[[str], bool],
         ch.log_time_ns = log[order]
         if np.all(n == n[0]):
             width = int(n[0])
-            rows = np.concatenate([arr[at[:, None] + np.arange(width)] for arr, at, _ in pieces])
+            rows = np.concatenate([_rows(arr, at, width) for arr, at, _ in pieces])
             ch.rows = rows[order]
         else:
             raws = [bytes(arr[a:a + k]) for arr, at, nn in pieces

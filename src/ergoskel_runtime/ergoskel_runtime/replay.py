@@ -17,7 +17,7 @@ from ergoskel_common.params import ParamError
 from . import topics as T
 from .bagio import BagError, Progress, atomic_dir, read_topics, write_bag
 from .graph import GraphParams, output_streams, run
-from .report import diagnostics, figures, strict_numbers, summarize
+from .report import diagnostics, figures, pyplot, strict_numbers, summarize
 
 
 def check_inputs(bag: Path, inputs: dict) -> float:
@@ -100,13 +100,38 @@ def _plotted(sig: dict) -> dict:
 
 @contextlib.contextmanager
 def _beside():
-    """A one-process pool forked from this one, or this process where fork is not offered."""
+    """A one-process pool forked from this one, or a thread where fork is not offered.
+
+    On an error it is left to finish on its own: a refused bag is not kept waiting.
+    """
     if 'fork' not in multiprocessing.get_all_start_methods():
-        with ThreadPoolExecutor(max_workers=1) as pool:  # matplotlib Agg is fine off-thread
-            yield pool
-        return
-    with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('fork')) as pool:
+        pool = ThreadPoolExecutor(max_workers=1)  # matplotlib Agg is fine off-thread
+    else:
+        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('fork'))
+    try:
         yield pool
+    except BaseException:
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown()
+
+
+def input_gaps(inputs: dict, dt_s: float) -> list[dict]:
+    """Where an input topic misses samples: stamps more than 1.5 sample periods apart.
+
+    Times are seconds from the first insole sample; the supervisor's watchdog
+    handles the gaps (see :mod:`.graph`), this only says where they are.
+    """
+    t0 = int(inputs[T.INSOLE_VOLTAGE.name]['stamp_ns'][0])
+    gaps = []
+    for topic in T.REQUIRED_INPUTS:
+        t = inputs[topic.name]['stamp_ns']
+        step = np.diff(t) * 1e-9
+        for k in np.nonzero(step > 1.5 * dt_s)[0].tolist():
+            gaps.append({'topic': topic.name, 'from_s': (int(t[k]) - t0) * 1e-9,
+                         'to_s': (int(t[k + 1]) - t0) * 1e-9,
+                         'missing_samples': int(round(step[k] / dt_s)) - 1})
+    return sorted(gaps, key=lambda g: g['from_s'])
 
 
 def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None = None,
@@ -117,24 +142,30 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
 
     bag, out = Path(bag), Path(out)
     params = params or GraphParams()
-    inputs = read_topics(bag, T.REQUIRED_INPUTS, progress)
-    params = at_bag_rate(params, bag, check_inputs(bag, inputs))
-    sensed, schedule = inject(inputs, faults, params)
-    sig = run(sensed, params, schedule, plant_joints=inputs[T.JOINT_STATES.name])
-    if sig['stamp_ns'].size == 0:
-        raise BagError(f'{bag}: no insole sample comes after the first joint state')
-    summary = strict_numbers(summarize(sig, params), sig)
-    summary['faults_injected'] = [f.text for f in faults]
-    summary['input_provenance'] = input_provenance(bag)
-    with atomic_dir(out) as tmp, _beside() as pool:
-        # The figures render in a second process while this one writes the bag: on two
-        # cores that hides the figures' second or so.
-        drawn = pool.submit(figures, _plotted(sig), tmp) if with_figures else None
-        summary['messages_written'] = write_bag(tmp / 'bag', sig['stamp_ns'],
-                                                output_streams(sig, params),
-                                                diagnostics(sig), progress)
-        summary['figures'] = [p.name for p in drawn.result()] if drawn else []
-        summary['input_bag'] = str(bag)
-        # allow_nan=False: bare NaN is not JSON; strict_numbers() has made every such one null.
-        (tmp / 'summary.json').write_text(json.dumps(summary, indent=2, allow_nan=False) + '\n')
+    with _beside() as pool:
+        # The figures render in a second process while this one writes the bag, and that
+        # process imports matplotlib while this one reads and runs.
+        if with_figures:
+            pool.submit(pyplot)
+        inputs = read_topics(bag, T.REQUIRED_INPUTS, progress)
+        dt_s = check_inputs(bag, inputs)
+        params = at_bag_rate(params, bag, dt_s)
+        sensed, schedule = inject(inputs, faults, params)
+        sig = run(sensed, params, schedule, plant_joints=inputs[T.JOINT_STATES.name])
+        if sig['stamp_ns'].size == 0:
+            raise BagError(f'{bag}: no insole sample comes after the first joint state')
+        summary = strict_numbers(summarize(sig, params), sig)
+        summary['input_gaps'] = input_gaps(inputs, dt_s)
+        summary['faults_injected'] = [f.text for f in faults]
+        summary['input_provenance'] = input_provenance(bag)
+        with atomic_dir(out) as tmp:
+            drawn = pool.submit(figures, _plotted(sig), tmp) if with_figures else None
+            summary['messages_written'] = write_bag(tmp / 'bag', sig['stamp_ns'],
+                                                    output_streams(sig, params),
+                                                    diagnostics(sig), progress)
+            summary['figures'] = [p.name for p in drawn.result()] if drawn else []
+            summary['input_bag'] = str(bag)
+            # allow_nan=False: bare NaN is not JSON; strict_numbers() has made every such one null.
+            (tmp / 'summary.json').write_text(json.dumps(summary, indent=2, allow_nan=False)
+                                              + '\n')
     return summary, sig, inputs

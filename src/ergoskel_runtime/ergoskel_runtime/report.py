@@ -137,6 +137,7 @@ def human_summary(summary: dict) -> str:
         f"with the device ({s['peak_bcf_reduction_percent']:.1f} % less; "
         f"{s['mean_bcf_reduction_percent']:.1f} % less on average)",
         _safety_line(summary['safety']),
+        *_gaps_lines(summary.get('input_gaps', [])),
     ] + ([f"input   {summary['input_provenance']}"] if summary.get('input_provenance') else []))
 
 
@@ -150,6 +151,16 @@ class _Shown:
         return 'undefined' if self.value is None else format(self.value, spec)
 
 
+def _gaps_lines(gaps: list) -> list[str]:
+    """The input gaps of a replay, the first five with their times."""
+    if not gaps:
+        return []
+    shown = ', '.join(f"{g['topic']} {g['from_s']:.3f}-{g['to_s']:.3f} s "
+                      f"({g['missing_samples']} missing)" for g in gaps[:5])
+    more = f' and {len(gaps) - 5} more' if len(gaps) > 5 else ''
+    return [f'inputs  {len(gaps)} gap(s): {shown}{more}']
+
+
 def _safety_line(s: dict) -> str:
     if not s['trips']:
         return 'safety  no trips'
@@ -158,10 +169,10 @@ def _safety_line(s: dict) -> str:
             f"{s['stopped_s']:.2f} s; first at {first['t_s']:.3f} s: {first['message']}")
 
 
-def figures(sig: dict, out_dir: Path) -> list[Path]:
-    """PNG figures: the seed's Figure 27 panels, and the estimation inputs."""
-    return [torque_figure(sig, out_dir / 'torque_current_speed.png'),
-            estimation_figure(sig, out_dir / 'estimation.png')]
+def figures(sig: dict, out_dir: Path, names: tuple[str, ...] | None = None) -> list[Path]:
+    """PNG figures: the seed's Figure 27 panels, and the estimation inputs (or ``names`` of
+    :data:`FIGURES` only)."""
+    return [FIGURES[name](sig, out_dir / name) for name in (names or FIGURES)]
 
 
 def pyplot():
@@ -173,11 +184,20 @@ def pyplot():
     return plt
 
 
+def _save(fig, path: Path) -> None:
+    """Fixed margins and fast PNG compression: constrained layout and zlib's default level
+    would triple the time a replay spends on its figures."""
+    fig.subplots_adjust(left=0.09, right=0.98, bottom=0.05, top=0.95, hspace=0.12)
+    fig.savefig(path, dpi=110, pil_kwargs={'compress_level': 1})
+    fig.clf()
+    pyplot().close(fig)
+
+
 def torque_figure(sig: dict, path: Path) -> Path:
     """Torque, torque error, current and speed against time, as the seed's Figure 27."""
     plt = pyplot()
     t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
-    fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True, constrained_layout=True)
+    fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
     ax[0].plot(t, sig['body_torque_nm'], label='required, tau_1', lw=1)
     ax[0].plot(t, sig['spring_torque_nm'], label='spring, tau_2', lw=1)
     ax[0].plot(t, sig['command_torque_nm'], label='motor command, tau*', lw=1.5)
@@ -198,8 +218,7 @@ def torque_figure(sig: dict, path: Path) -> Path:
     ax[3].set_ylabel('motor speed [rad/s]')
     ax[3].set_xlabel('time [s]')
     fig.suptitle('Torque, torque error, current and speed (cf. seed Figure 27)')
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return path
 
 
@@ -207,7 +226,7 @@ def estimation_figure(sig: dict, path: Path) -> Path:
     """Angles, insole forces, COP and HD, and BCF against time."""
     plt = pyplot()
     t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
-    fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True, constrained_layout=True)
+    fig, ax = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
     ax[0].plot(t, np.degrees(sig['torso_flexion_rad']), label='torso flexion', lw=1)
     ax[0].plot(t, np.degrees(sig['hip_flexion_rad']), label='hip flexion', lw=1)
     ax[0].set_ylabel('angle [deg]')
@@ -227,6 +246,8 @@ def estimation_figure(sig: dict, path: Path) -> Path:
     ax[3].set_xlabel('time [s]')
     ax[3].legend(loc='upper right', fontsize=8)
     fig.suptitle('Estimation inputs and back compressive force')
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    _save(fig, path)
     return path
+
+
+FIGURES = {'torque_current_speed.png': torque_figure, 'estimation.png': estimation_figure}

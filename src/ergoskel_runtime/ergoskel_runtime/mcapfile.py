@@ -40,6 +40,7 @@ CHUNK_BYTES = 1 << 20   # the chunk size rosbags and the ros2 mcap plugin defaul
 MESSAGE_HEAD = 31       # opcode, length, channel id, sequence, log time, publish time
 FOOTER_BYTES = 1 + 8 + 20
 ZSTD_LEVEL = 1          # a fifth larger than level 3, half the time
+MAX_CHUNK_BYTES = 1 << 30  # a damaged size field must not make the reader allocate more
 
 
 class McapError(Exception):
@@ -301,20 +302,27 @@ class McapContents:
 
 
 def _decompress(compression: str, data: bytes, size: int, what: str) -> bytes:
+    """The chunk's records; never more than its ``size`` bytes are made, whatever the data say."""
+    if size > MAX_CHUNK_BYTES:
+        raise McapError(f'{what} claims {size} bytes uncompressed, more than the '
+                        f'{MAX_CHUNK_BYTES} a chunk may have here')
     try:
         if compression == '':
             out = data
         elif compression == 'zstd':
-            out = zstandard.ZstdDecompressor().decompress(data, max_output_size=size)
+            with zstandard.ZstdDecompressor().stream_reader(data) as stream:
+                out = stream.read(size + 1)
         elif compression == 'lz4':
             import lz4.frame
-            out = lz4.frame.decompress(data)
+            with lz4.frame.LZ4FrameDecompressor() as lz4d:
+                out = lz4d.decompress(data, max_length=size + 1)
         else:
             raise McapError(f'{what} has unsupported compression {compression!r}')
     except (zstandard.ZstdError, RuntimeError) as exc:  # lz4.frame raises RuntimeError
         raise McapError(f'{what} does not decompress ({exc})') from None
     if len(out) != size:
-        raise McapError(f'{what} decompresses to {len(out)} bytes, its header says {size}')
+        raise McapError(f'{what} decompresses to {"more than " if len(out) > size else ""}'
+                        f'{min(len(out), size)} bytes, its header says {size}')
     return out
 
 
@@ -500,16 +508,7 @@ def read_mcap(path: Path, wanted: Callable[[str], bool],
                             f'data-end record')
     if data_end_at is None:
         raise McapError('no data-end record: the file is truncated or damaged')
-    if data_crc:
-        got = zlib.crc32(memoryview(data)[:data_end_at])
-        if got != data_crc:
-            raise McapError(f'data-section CRC mismatch (stored 0x{data_crc:08x}, bytes give '
-                            f'0x{got:08x}): the file is damaged')
-    else:
-        unchecked.append('data section')
     summary_at = data_end_at + 13
-    _check_summary(data, summary_at, footer_at, summary_start, summary_offset_start,
-                   summary_crc, unchecked)
 
     # Chunks: CRC, size, records, time range.
     views = []
@@ -549,6 +548,17 @@ def read_mcap(path: Path, wanted: Callable[[str], bool],
         starts = np.array(top_messages, np.int64)
         views.append((arr, starts, _numbers(arr, starts + 9, '<u2'),
                       _numbers(arr, starts + 15, '<u8')))
+
+    # After the chunks, which name where the damage is; this catches it anywhere else.
+    if data_crc:
+        got = zlib.crc32(memoryview(data)[:data_end_at])
+        if got != data_crc:
+            raise McapError(f'data-section CRC mismatch (stored 0x{data_crc:08x}, bytes give '
+                            f'0x{got:08x}): the file is damaged outside its chunks\' data')
+    else:
+        unchecked.append('data section')
+    _check_summary(data, summary_at, footer_at, summary_start, summary_offset_start,
+                   summary_crc, unchecked)
 
     # The summary, checked against what the data section holds.
     stats = None

@@ -41,7 +41,10 @@ _DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
 
 
 class BagError(Exception):
-    """A bag that cannot be used, with the file and the problem in the message."""
+    """A bag that cannot be used, with the file and the problem in one line of message."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(' '.join(str(message).split()))
 
 
 def _bag_dir(path: Path) -> Path:
@@ -55,30 +58,41 @@ def _bag_dir(path: Path) -> Path:
     return path
 
 
+def _field(d, key: str, kind, where: Path):
+    """``d[key]`` if ``d`` is a mapping holding a ``kind`` there, else a BagError for ``where``."""
+    value = d.get(key) if isinstance(d, dict) else None
+    if not isinstance(value, kind) or isinstance(value, bool):
+        raise BagError(f'{where}: not a rosbag2 metadata file ({key} is missing or not a '
+                       f'{kind.__name__ if isinstance(kind, type) else kind[0].__name__})')
+    return value
+
+
 def _metadata(bag: Path) -> dict:
     """The bag's ``metadata.yaml``, checked for what reading relies on."""
     meta_path = bag / 'metadata.yaml'
     try:
-        info = yaml.load(meta_path.read_bytes(), Loader=_LOADER)['rosbag2_bagfile_information']
-        files = [str(f) for f in info['relative_file_paths']]
-        counts = {}
-        for t in info['topics_with_message_count']:
-            name = str(t['topic_metadata']['name'])
-            counts[name] = counts.get(name, 0) + int(t['message_count'])
-        storage = info['storage_identifier']
-        compression = info.get('compression_mode') or ''
-        total = int(info['message_count'])
-    except (yaml.YAMLError, UnicodeDecodeError, OSError, TypeError, KeyError, ValueError) as exc:
-        # the YAML parser decides the shape; these are how a wrong shape shows.
-        raise BagError(f'{meta_path}: not a rosbag2 metadata file ({type(exc).__name__}: '
-                       f'{exc})') from None
+        doc = yaml.load(meta_path.read_bytes(), Loader=_LOADER)
+    except yaml.YAMLError as exc:
+        raise BagError(f'{meta_path}: not a rosbag2 metadata file ({exc})') from None
+    except OSError as exc:
+        raise BagError(f'{meta_path}: cannot read ({exc.strerror or exc})') from None
+    info = _field(doc, 'rosbag2_bagfile_information', dict, meta_path)
+    files = _field(info, 'relative_file_paths', list, meta_path)
+    counts = {}
+    for t in _field(info, 'topics_with_message_count', list, meta_path):
+        name = _field(_field(t, 'topic_metadata', dict, meta_path), 'name', str, meta_path)
+        counts[name] = counts.get(name, 0) + _field(t, 'message_count', int, meta_path)
+    storage = _field(info, 'storage_identifier', str, meta_path)
+    compression = info.get('compression_mode') or ''
+    total = _field(info, 'message_count', int, meta_path)
     if storage != 'mcap':
         raise BagError(f'{meta_path}: storage {storage!r}; ergoskel reads MCAP bags (convert '
                        f'with: ros2 bag convert, or rosbags-convert)')
     if compression:
         raise BagError(f'{meta_path}: compression mode {compression!r}; ergoskel reads bags '
                        f'with chunk compression (ros2 bag record --storage mcap)')
-    if not files or any(Path(f).name != f for f in files):
+    if not files or any(not isinstance(f, str) or Path(f).name != f or f in ('.', '..')
+                        for f in files):
         raise BagError(f'{meta_path}: relative_file_paths {files} do not name files in the bag')
     return {'files': files, 'counts': counts, 'total': total}
 

@@ -133,6 +133,7 @@ def read_topics(path: str | Path, topics: Sequence[Topic], progress: Progress | 
     want = {t.name: t for t in topics}
     found: dict[str, list] = {}
     counted: dict[str, int] = {}
+    notices = []  # said once the bag is read: a refused bag gets its one error line only
     for k, name in enumerate(meta['files']):
         file = bag / name
         if not file.is_file():
@@ -148,9 +149,9 @@ def read_topics(path: str | Path, topics: Sequence[Topic], progress: Progress | 
         except OSError as exc:
             raise BagError(f'{file}: cannot read ({exc.strerror or exc})') from None
         if contents.unchecked:
-            LOG.warning('%s: notice: no CRC on its %s (written by %s): its integrity cannot '
-                        'be checked', file, ', '.join(contents.unchecked),
-                        contents.library or 'an unnamed writer')
+            notices.append(f'notice: {file}: no CRC on its {", ".join(contents.unchecked)} '
+                           f'(written by {contents.library or "an unnamed writer"}): its '
+                           f'integrity cannot be checked')
         for ch in contents.channels.values():
             counted[ch.topic] = counted.get(ch.topic, 0) + ch.count
             if ch.topic in want:
@@ -189,6 +190,8 @@ def read_topics(path: str | Path, topics: Sequence[Topic], progress: Progress | 
         signals = {'stamp_ns': stamps_ns(cols)}
         signals.update({sig: cols[p] for sig, p in topic.fields.items()})
         out[name] = signals
+    for notice in notices:
+        LOG.warning('%s', notice)
     return out
 
 

@@ -10,7 +10,8 @@ from ergoskel_runtime import topics as T
 from ergoskel_runtime.bagio import BagError, read_topics, write_bag
 from ergoskel_cli.cli import main
 from ergoskel_runtime.graph import GraphParams
-from ergoskel_runtime.replay import replay
+from ergoskel_runtime.replay import replay, replay_signals
+from ergoskel_runtime.report import human_summary
 
 
 def _rewrite(src, dst, edit=None, drop=()):
@@ -185,3 +186,29 @@ def test_a_rate_the_parameters_refuse_names_the_bag(stoop_bag, tmp_path, capsys)
     err = [x for x in capsys.readouterr().err.splitlines() if x.strip()]
     assert len(err) == 1 and f'{slow}: at its 100 Hz sample rate' in err[0]
     assert 'antiwindup_tau_s' in err[0] and not (tmp_path / 'o').exists()
+
+
+def test_gaps_in_the_inputs_are_reported_with_their_times(stoop_bag, tmp_path):
+    cols = read_topics(stoop_bag, T.REQUIRED_INPUTS)
+    stamps = cols[T.INSOLE_VOLTAGE.name]['stamp_ns']
+    keep = np.ones(stamps.size, bool)
+    keep[2000:2100] = False  # the insole falls silent after its sample at 1.999 s
+    sig = {t.name: {k: v for k, v in cols[t.name].items() if k != 'stamp_ns'}
+           for t in T.REQUIRED_INPUTS}
+    write_bag(tmp_path / 'gap', stamps, [(T.INSOLE_VOLTAGE, sig[T.INSOLE_VOLTAGE.name], keep),
+                                         (T.JOINT_STATES, sig[T.JOINT_STATES.name], None)])
+    summary = replay_signals(tmp_path / 'gap', tmp_path / 'out', with_figures=False)[0]
+    (gap,) = summary['input_gaps']
+    assert gap['topic'] == T.INSOLE_VOLTAGE.name and gap['missing_samples'] == 100
+    assert gap['from_s'] == pytest.approx(1.999) and gap['to_s'] == pytest.approx(2.100)
+    assert 'inputs  1 gap(s): /insole/right/voltage 1.999-2.100 s (100 missing)' in \
+        human_summary(summary).splitlines()
+    assert summary['samples'] == stamps.size - 100  # and the watchdog ticked through it
+    assert summary['watchdog_ticks'] > 0
+
+
+def test_progress_stays_out_of_piped_output(stoop_bag, tmp_path, capsys):
+    assert main(['replay', str(stoop_bag), '--out', str(tmp_path / 'o')]) == 0
+    captured = capsys.readouterr()
+    assert captured.err == ''  # stderr is not a terminal here: tqdm shows no bar
+    assert '\r' not in captured.out and 'wrote' in captured.out

@@ -168,11 +168,13 @@ def write_mcap(path: Path, channels: Sequence[ChannelOut], metadata: dict[str, d
     head_bytes = b''.join(head)
 
     # Every message in file order: which channel, which of its messages, where it starts.
-    cids = np.concatenate([np.full(len(ch), k + 1, np.int64) for k, ch in enumerate(channels)])
-    index = np.concatenate([np.arange(len(ch)) for ch in channels])
-    keys = np.concatenate([np.asarray(ch.order, np.int64) for ch in channels])
-    times = np.concatenate([np.asarray(ch.log_time_ns, np.int64) for ch in channels])
-    lengths = np.concatenate([ch.sizes() for ch in channels]) + MESSAGE_HEAD
+    none = [np.zeros(0, np.int64)]
+    cids = np.concatenate([np.full(len(ch), k + 1, np.int64)
+                           for k, ch in enumerate(channels)] or none)
+    index = np.concatenate([np.arange(len(ch)) for ch in channels] or none)
+    keys = np.concatenate([np.asarray(ch.order, np.int64) for ch in channels] or none)
+    times = np.concatenate([np.asarray(ch.log_time_ns, np.int64) for ch in channels] or none)
+    lengths = np.concatenate([ch.sizes() for ch in channels] or none) + MESSAGE_HEAD
     order = np.argsort(keys, kind='stable')
     cids, index, times, lengths = cids[order], index[order], times[order], lengths[order]
     ends = len(head_bytes) + np.cumsum(lengths)

@@ -100,20 +100,13 @@ def _plotted(sig: dict) -> dict:
 
 @contextlib.contextmanager
 def _beside():
-    """A one-process pool forked from this one, or a thread where fork is not offered.
-
-    On an error it is left to finish on its own: a refused bag is not kept waiting.
-    """
+    """A one-process pool forked from this one, or a thread where fork is not offered."""
     if 'fork' not in multiprocessing.get_all_start_methods():
-        pool = ThreadPoolExecutor(max_workers=1)  # matplotlib Agg is fine off-thread
-    else:
-        pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('fork'))
-    try:
+        with ThreadPoolExecutor(max_workers=1) as pool:  # matplotlib Agg is fine off-thread
+            yield pool
+        return
+    with ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context('fork')) as pool:
         yield pool
-    except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown()
 
 
 def input_gaps(inputs: dict, dt_s: float) -> list[dict]:
@@ -143,13 +136,14 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
     bag, out = Path(bag), Path(out)
     params = params or GraphParams()
     with _beside() as pool:
-        # The figures render in a second process while this one writes the bag, and that
-        # process imports matplotlib while this one reads and runs.
-        if with_figures:
-            pool.submit(pyplot)
         inputs = read_topics(bag, T.REQUIRED_INPUTS, progress)
         dt_s = check_inputs(bag, inputs)
         params = at_bag_rate(params, bag, dt_s)
+        # The figures render in a second process while this one writes the bag; it imports
+        # matplotlib while this one runs the graph. Started once the bag is known good, so a
+        # refused bag is not kept waiting for that import.
+        if with_figures:
+            pool.submit(pyplot)
         sensed, schedule = inject(inputs, faults, params)
         sig = run(sensed, params, schedule, plant_joints=inputs[T.JOINT_STATES.name])
         if sig['stamp_ns'].size == 0:

@@ -169,10 +169,10 @@ def _safety_line(s: dict) -> str:
             f"{s['stopped_s']:.2f} s; first at {first['t_s']:.3f} s: {first['message']}")
 
 
-def figures(sig: dict, out_dir: Path, names: tuple[str, ...] | None = None) -> list[Path]:
-    """PNG figures: the seed's Figure 27 panels, and the estimation inputs (or ``names`` of
-    :data:`FIGURES` only)."""
-    return [FIGURES[name](sig, out_dir / name) for name in (names or FIGURES)]
+def figures(sig: dict, out_dir: Path) -> list[Path]:
+    """PNG figures: the seed's Figure 27 panels, and the estimation inputs."""
+    return [torque_figure(sig, out_dir / 'torque_current_speed.png'),
+            estimation_figure(sig, out_dir / 'estimation.png')]
 
 
 def pyplot():
@@ -189,7 +189,6 @@ def _save(fig, path: Path) -> None:
     would triple the time a replay spends on its figures."""
     fig.subplots_adjust(left=0.09, right=0.98, bottom=0.05, top=0.95, hspace=0.12)
     fig.savefig(path, dpi=110, pil_kwargs={'compress_level': 1})
-    fig.clf()
     pyplot().close(fig)
 
 
@@ -248,6 +247,3 @@ def estimation_figure(sig: dict, path: Path) -> Path:
     fig.suptitle('Estimation inputs and back compressive force')
     _save(fig, path)
     return path
-
-
-FIGURES = {'torque_current_speed.png': torque_figure, 'estimation.png': estimation_figure}

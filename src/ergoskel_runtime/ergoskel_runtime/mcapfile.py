@@ -133,20 +133,21 @@ class ChannelOut:
         return np.array([len(r) for r in self.raws], np.int64)
 
 
-def _message_records(cid: int, ch: ChannelOut, pick: np.ndarray) -> np.ndarray:
-    """The message records of ``ch``'s messages ``pick`` (fixed size), one structured item each."""
-    size = ch.rows.shape[1]
-    dt = np.dtype([('op', 'u1'), ('len', '<u8'), ('cid', '<u2'), ('seq', '<u4'),
-                   ('log', '<u8'), ('pub', '<u8'), ('data', 'u1', (size,))])
-    rec = np.empty(pick.size, dt)
-    rec['op'] = MESSAGE
-    rec['len'] = 22 + size
-    rec['cid'] = cid
-    rec['seq'] = 0
-    rec['log'] = ch.log_time_ns[pick]
-    rec['pub'] = ch.log_time_ns[pick]
-    rec['data'] = ch.rows[pick]
-    return rec
+def _put_messages(buf: np.ndarray, at: np.ndarray, cid: int, log_ns: np.ndarray,
+                  rows: np.ndarray) -> None:
+    """Message records of channel ``cid`` at byte offsets ``at`` of ``buf``, field by field.
+
+    Each field goes in with one numpy assignment at its offset in every record.
+    """
+    size = rows.shape[1]
+    buf[at] = MESSAGE
+    _every_byte(buf, '<u8')[at + 1] = 22 + size
+    _every_byte(buf, '<u2')[at + 9] = cid
+    _every_byte(buf, '<u4')[at + 11] = 0
+    _every_byte(buf, '<u8')[at + 15] = log_ns
+    _every_byte(buf, '<u8')[at + 23] = log_ns
+    _every_byte(buf, f'V{size}')[at + MESSAGE_HEAD] = np.ascontiguousarray(rows).view(
+        f'V{size}').ravel()
 
 
 def write_mcap(path: Path, channels: Sequence[ChannelOut], metadata: dict[str, dict],
@@ -209,8 +210,7 @@ def write_mcap(path: Path, channels: Sequence[ChannelOut], metadata: dict[str, d
             at = offs[mine]
             pick = index[a:b][mine]
             if ch.rows is not None:
-                recs = _message_records(k + 1, ch, pick)
-                _every_byte(buf, recs.dtype)[at] = recs
+                _put_messages(buf, at, k + 1, ch.log_time_ns[pick], ch.rows[pick])
             else:
                 for o, m in zip(at.tolist(), pick.tolist()):
                     t = int(ch.log_time_ns[m])

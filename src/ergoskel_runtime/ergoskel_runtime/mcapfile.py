@@ -221,10 +221,9 @@ def write_mcap(path: Path, channels: Sequence[ChannelOut], metadata: dict[str, d
             pairs[:, 1] = at
             msg_index.append((k + 1, record(MESSAGE_INDEX, struct.pack('<HI', k + 1, pairs.nbytes)
                                             + pairs.tobytes())))
-        data = buf.tobytes()
-        packed = compressor.compress(data)
+        packed = compressor.compress(buf)  # zstd and zlib read the array in place
         t0, t1 = (int(times[a:b].min()), int(times[a:b].max())) if b > a else (0, 0)
-        chunk = record(CHUNK, struct.pack('<QQQI', t0, t1, len(data), zlib.crc32(data))
+        chunk = record(CHUNK, struct.pack('<QQQI', t0, t1, buf.size, zlib.crc32(buf))
                        + _str('zstd') + struct.pack('<Q', len(packed)) + packed)
         chunk_start = pos
         pieces = [chunk]
@@ -237,7 +236,7 @@ def write_mcap(path: Path, channels: Sequence[ChannelOut], metadata: dict[str, d
         chunk_index.append(record(CHUNK_INDEX, struct.pack('<QQQQ', t0, t1, chunk_start, len(chunk))
                                   + struct.pack('<I', len(index_offsets)) + index_offsets
                                   + struct.pack('<Q', pos - chunk_start - len(chunk))
-                                  + _str('zstd') + struct.pack('<QQ', len(packed), len(data))))
+                                  + _str('zstd') + struct.pack('<QQ', len(packed), buf.size)))
         for p in pieces:
             crc = zlib.crc32(p, crc)
         out.extend(pieces)

@@ -12,6 +12,10 @@ import sys
 
 from tqdm import tqdm
 
+# No monitor thread: the replay forks its figure process, and a fork beside a running
+# thread can deadlock the child.
+tqdm.monitor_interval = 0
+
 
 class PhaseBars:
     """A :data:`~ergoskel_runtime.bagio.Progress` callback; use as a context manager."""

@@ -187,6 +187,9 @@ def read_topics(path: str | Path, topics: Sequence[Topic], progress: Progress | 
             raise BagError(f'{bag}: topic {name}: messages do not decode as the ergoskel '
                            f'contract has them ({exc})') from None
         cols = {p: np.concatenate([c[p] for c in cols]) for p in cols[0]}
+        if len(parts) > 1:  # a split bag: in log-time order across its files, as within one
+            order = np.argsort(np.concatenate([ch.log_time_ns for ch in parts]), kind='stable')
+            cols = {p: v[order] for p, v in cols.items()}
         signals = {'stamp_ns': stamps_ns(cols)}
         signals.update({sig: cols[p] for sig, p in topic.fields.items()})
         out[name] = signals

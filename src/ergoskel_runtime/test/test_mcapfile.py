@@ -261,3 +261,25 @@ def test_messages_that_do_not_decode_are_one_bag_error(tmp_path):
     with pytest.raises(BagError) as err:
         read_topics(bag, [T.JOINT_STATES])
     assert 'do not decode' in str(err.value) and str(bag) in str(err.value)
+
+
+def test_a_split_bag_reads_in_time_order_whatever_its_file_order(stoop_bag, tmp_path):
+    import shutil
+    cols = read_topics(stoop_bag, [T.JOINT_STATES])[T.JOINT_STATES.name]
+    stamps = cols['stamp_ns']
+    sig = {k: v for k, v in cols.items() if k != 'stamp_ns'}
+    for name, part in (('a', slice(0, 4000)), ('b', slice(4000, None))):
+        write_bag(tmp_path / name, stamps[part],
+                  [(T.JOINT_STATES, {k: v[part] for k, v in sig.items()}, None)])
+    bag = tmp_path / 'bag'
+    bag.mkdir()
+    for name in 'ab':
+        shutil.copy(tmp_path / name / f'{name}.mcap', bag)
+    meta = yaml.safe_load((tmp_path / 'a' / 'metadata.yaml').read_text())
+    info = meta['rosbag2_bagfile_information']
+    info['relative_file_paths'] = ['b.mcap', 'a.mcap']
+    info['message_count'] = info['topics_with_message_count'][0]['message_count'] = 7800
+    (bag / 'metadata.yaml').write_text(yaml.safe_dump(meta))
+    got = read_topics(bag, [T.JOINT_STATES])[T.JOINT_STATES.name]
+    np.testing.assert_array_equal(got['stamp_ns'], stamps)
+    np.testing.assert_array_equal(got['hip_flexion_rad'], sig['hip_flexion_rad'])

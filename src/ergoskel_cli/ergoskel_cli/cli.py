@@ -23,13 +23,12 @@ def _note_replaced(params, names, why: str) -> None:
 def _replay(args) -> int:
     from ergoskel_runtime.faults import FaultSpec
     from ergoskel_runtime.graph import GraphParams
+    from ergoskel_runtime.progress import PhaseBars
     from ergoskel_runtime.replay import replay
     from ergoskel_runtime.report import human_summary
 
     params = GraphParams.from_yaml(args.params)
     faults = [FaultSpec.parse(text) for text in args.fault]
-    from ergoskel_runtime.progress import PhaseBars
-
     with PhaseBars() as bars:
         summary = replay(args.bag, args.out, params, None if args.quiet else bars, faults)
     print(human_summary(summary))

@@ -5,8 +5,9 @@ it and writes nothing, or, where the damage is harmless, exactly the clean
 run's output; nothing else may escape. The graph and the supervisor may never
 crash nor break a limit, whatever they read.
 
-``ERGOSKEL_FUZZ_ROUNDS`` (default 2) sets the cases per record kind and damage;
-a campaign by hand: ``ERGOSKEL_FUZZ_ROUNDS=10 pytest -s -k damaged_mcap``.
+``ERGOSKEL_FUZZ_ROUNDS`` (default 2) sets the cases per record kind and damage,
+``ERGOSKEL_FUZZ_SEED`` (default 13) the seed; a campaign by hand:
+``ERGOSKEL_FUZZ_ROUNDS=8 pytest -s -k damaged_mcap``.
 """
 
 import json
@@ -30,6 +31,7 @@ from ergoskel_trials.synth import LiftSpec, write_trial
 
 SEEDS = range(12)
 ROUNDS = int(os.environ.get('ERGOSKEL_FUZZ_ROUNDS', '2'))
+SEED = int(os.environ.get('ERGOSKEL_FUZZ_SEED', '13'))
 KINDS = {0x01: 'header', 0x06: 'chunk', 0x07: 'message index', 0x0C: 'metadata',
          0x0F: 'data end', 0x03: 'schema', 0x04: 'channel', 0x08: 'chunk index',
          0x0D: 'metadata index', 0x0B: 'statistics', 0x0E: 'summary offset', 0x02: 'footer'}
@@ -112,7 +114,7 @@ def test_damaged_mcap_records_give_one_error_or_the_clean_output(trials, tmp_pat
     bag, clean = trials[family]
     data, yaml_text = _mcap(bag).read_bytes(), (bag / 'metadata.yaml').read_bytes()
     tally = {'refused': 0, 'identical': 0, 'different': 0}
-    for k, (kind, how, target, damaged) in enumerate(_cases(data, yaml_text, 13 + len(family))):
+    for k, (kind, how, target, damaged) in enumerate(_cases(data, yaml_text, SEED + len(family))):
         case = tmp_path / f'case{k}'
         shutil.copytree(bag, case / 'bag')
         (_mcap(case / 'bag') if target == 'mcap' else case / 'bag' / 'metadata.yaml'

@@ -17,7 +17,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
-  <!-- zstandard (MCAP chunk compression) has no rosdep key: pip install zstandard -->
+  <!-- zstandard and lz4 (MCAP chunk compression) have no rosdep key: pip install zstandard lz4 -->
 
   <!-- mcap (the tests' independent bag reader) has no rosdep key: pip install mcap -->
   <test_depend>python3-pytest</test_depend>

@@ -12,7 +12,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['setuptools', 'numpy', 'matplotlib', 'PyYAML', 'rosbags', 'zstandard',
-                      'tqdm'],
+                      'lz4', 'tqdm'],
     extras_require={'test': ['pytest', 'mcap']},  # mcap: an independent reader
     zip_safe=True,
     maintainer='ergoskel developers',

@@ -21,7 +21,7 @@ REPO = SRC.parent
 PACKAGES = sorted(p.name for p in SRC.iterdir() if (p / 'package.xml').exists())
 
 # Import name -> (PyPI distribution, rosdep key or None). The keys are those of
-# ros/rosdistro rosdep/python.yaml; ezc3d and mcap have none (pip only).
+# ros/rosdistro rosdep/python.yaml; ezc3d, mcap, zstandard and lz4 have none (pip only).
 THIRD_PARTY = {
     'numpy': ('numpy', 'python3-numpy'),
     'scipy': ('scipy', 'python3-scipy'),
@@ -32,6 +32,9 @@ THIRD_PARTY = {
     'pytest': ('pytest', 'python3-pytest'),
     'ezc3d': ('ezc3d', None),
     'mcap': ('mcap', None),
+    'zstandard': ('zstandard', None),
+    'lz4': ('lz4', None),
+    'tqdm': ('tqdm', 'python3-tqdm'),
 }
 
 

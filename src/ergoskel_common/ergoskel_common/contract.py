@@ -50,3 +50,7 @@ MOTOR_JOINT = '/motor/joint_state'
 MOTOR_ELECTRICAL = '/motor/electrical'
 BCF = '/estimation/bcf'
 BCF_ASSISTED = '/estimation/bcf_assisted'
+LOAD = '/estimation/load'
+
+# Ground truth a generated trial carries (not an input of the graph).
+TRUTH_L5S1 = '/truth/l5s1_moment'

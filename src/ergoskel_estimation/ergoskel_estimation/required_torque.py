@@ -21,6 +21,13 @@ tau_1, tau_2 >= 0 the device's net torque, tau_2 + tau*, is never a flexing one.
 
 Any non-finite input gives a zero command: an unknown load position is no
 reason to push on a person.
+
+``model`` picks what tau_1 is: ``static`` is the seed's formula above;
+``dynamic`` is half the L5/S1 moment of :mod:`.dynamics` (Newton-Euler of the
+trunk, arms and load). ``load_mode`` picks W: ``estimated`` reads it from the
+insole (:mod:`.load`, ``load_mass_kg`` the ceiling), ``fixed`` takes
+``load_mass_kg`` for the whole trial, as the seed did. docs/dynamics.md has
+the equations and the validation that chose the defaults.
 """
 
 from __future__ import annotations
@@ -33,6 +40,9 @@ import numpy as np
 from ergoskel_common.params import param
 
 G_M_PER_S2 = 9.81  # the seed's g
+MODELS = ('static', 'dynamic')
+LOAD_MODES = ('estimated', 'fixed')
+SEED_MODEL = {'model': 'static', 'load_mode': 'fixed'}  # the seed's tau_1: Eq. 2, W throughout
 
 
 @dataclasses.dataclass(frozen=True)
@@ -45,7 +55,82 @@ class TorqueParams:
     height_m: float = param(1.75, unit='m', low=1.2, high=2.2, doc='wearer stature HT')
     load_mass_kg: float = param(
         10.0, unit='kg', low=0.0, high=50.0,
-        doc='load handled in the task, W in Eq. 2.1 (applied throughout, as in the seed)')
+        doc='W in Eq. 2.1: the ceiling of the estimated load, or the load itself with '
+            'load_mode fixed (then counted throughout, as in the seed)')
+    model: str = param(
+        'dynamic', unit='-',
+        doc='tau_1 from the seed\'s static formula (static) or the Newton-Euler L5/S1 '
+            'moment of trunk, arms and load (dynamic); docs/dynamics.md')
+    load_mode: str = param(
+        'estimated', unit='-',
+        doc='W read from the insole, capped at load_mass_kg (estimated), or load_mass_kg '
+            'throughout (fixed)')
+    standing_weight_n: float = param(
+        0.0, unit='N', low=0.0, high=3000.0,
+        doc='both feet\'s force standing without load, from a calibration step; 0 = take it '
+            'from the first baseline_s of quiet stance')
+    baseline_s: float = param(
+        0.5, unit='s', low=0.05, high=10.0,
+        doc='quiet stance (upright and still) averaged for the standing weight')
+    still_rate_rad_s: float = param(
+        0.1, unit='rad/s', low=0.001, high=2.0,
+        doc='torso and hip faster than this are moving: the sole force is not read as load')
+    still_acc_rad_s2: float = param(
+        0.5, unit='rad/s^2', low=0.01, high=20.0,
+        doc='torso angular acceleration (filtered) above which the body is not still')
+    still_s: float = param(
+        0.15, unit='s', low=0.0, high=2.0,
+        doc='how long torso and hip must stay slow before the sole force is read as load')
+    load_on_kg: float = param(
+        1.0, unit='kg', low=0.1, high=20.0,
+        doc='force rise (as a mass) above standing that starts a grasp, torso flexed and still')
+    load_off_kg: float = param(
+        0.5, unit='kg', low=0.0, high=20.0,
+        doc='rise below which the hands hold nothing (set-down), torso still')
+    load_rate_kg_s: float = param(
+        150.0, unit='kg/s', low=1.0, high=1000.0,
+        doc='fastest change of the load estimate: a grasp or set-down ramps the torque')
+    force_filter_s: float = param(
+        0.03, unit='s', low=0.001, high=1.0,
+        doc='time constant of the low-pass on the sole force (each of two stages)')
+    rate_filter_s: float = param(
+        0.03, unit='s', low=0.001, high=1.0,
+        doc='time constant of the low-pass on the torso angular acceleration (two stages)')
+    trunk_mass_fraction: float = param(
+        0.578, unit='1', low=0.2, high=0.8,
+        doc='trunk with head / BW: Winter (2009) Table 4.1 HAT 0.678 less both arms')
+    arm_mass_fraction: float = param(
+        0.05, unit='1', low=0.0, high=0.2,
+        doc='one arm with hand / BW, Winter (2009) Table 4.1 (0.028 + 0.016 + 0.006)')
+    trunk_com_fraction: float = param(
+        0.626, unit='1', low=0.0, high=1.0,
+        doc='trunk COM from the hip joint / hip-shoulder length (Winter Table 4.1, HAT)')
+    hip_shoulder_fraction: float = param(
+        0.288, unit='1', low=0.1, high=0.5,
+        doc='hip joint to shoulder / HT, the trunk segment (Winter Fig. 4.1: 0.818 - 0.530)')
+    l5s1_above_hip_fraction: float = param(
+        0.0557, unit='1', low=0.0, high=0.2,
+        doc='L5/S1 above the hip joint / HT, pelvis upright (0.0975 m at 1.75 m; '
+            'docs/dynamics.md)')
+    l5s1_ahead_of_hip_fraction: float = param(
+        -0.0057, unit='1', low=-0.1, high=0.1,
+        doc='L5/S1 ahead of the hip joint / HT, pelvis upright (-0.01 m at 1.75 m)')
+    pelvis_rotation_ratio: float = param(
+        0.6, unit='1', low=0.0, high=1.0,
+        doc='pelvis tilt / torso flexion (lumbo-pelvic rhythm; docs/dynamics.md)')
+    arm_length_fraction: float = param(
+        0.40, unit='1', low=0.1, high=0.6,
+        doc='shoulder to hand grip / HT (Winter Fig. 4.1)')
+    arm_com_fraction: float = param(
+        0.47, unit='1', low=0.0, high=1.0,
+        doc='arm COM from the shoulder / arm length (Winter Table 4.1, total arm)')
+    trunk_gyration_fraction: float = param(
+        0.496, unit='1', low=0.0, high=1.0,
+        doc='trunk radius of gyration about its COM / hip-shoulder length (Winter HAT)')
+    legs_moving_fraction: float = param(
+        0.113, unit='1', low=0.0, high=0.4,
+        doc='leg mass / BW that moves up and down with L5/S1 (thighs about the knee: '
+            '2 x 0.100 x 0.567, Winter)')
     upper_body_mass_fraction: float = param(
         0.48, unit='1', low=0.3, high=0.7, doc='UBW / BW (seed pseudo code 3.1.1)')
     trunk_com_height_fraction: float = param(
@@ -67,18 +152,29 @@ class TorqueParams:
         doc='torso flexion at which the motor command is fully engaged')
 
     def check(self) -> str | None:
+        if self.model not in MODELS:
+            return f'model must be one of {", ".join(MODELS)}, got {self.model!r}'
+        if self.load_mode not in LOAD_MODES:
+            return f'load_mode must be one of {", ".join(LOAD_MODES)}, got {self.load_mode!r}'
+        if self.load_off_kg >= self.load_on_kg:
+            return (f'load_off_kg ({self.load_off_kg:g}) must be below load_on_kg '
+                    f'({self.load_on_kg:g})')
         if self.engage_full_rad <= self.engage_start_rad:
             return (f'engage_full_rad ({self.engage_full_rad:.4f}) must exceed '
                     f'engage_start_rad ({self.engage_start_rad:.4f})')
         return None
 
 
-def body_torque_nm(torso_flexion_rad, hd_m, p: TorqueParams):
-    """tau_1 [N.m]: the hip moment of one side needed to hold the trunk and load."""
+def body_torque_nm(torso_flexion_rad, hd_m, p: TorqueParams, load_kg=None):
+    """tau_1 [N.m] of the static model: one side's hip moment to hold the trunk and load.
+
+    ``load_kg`` is W (default ``load_mass_kg``, the seed's fixed load).
+    """
     ubw_kg = p.upper_body_mass_fraction * p.body_mass_kg
     ctm_m = p.trunk_com_height_fraction * p.height_m
+    w_kg = p.load_mass_kg if load_kg is None else np.asarray(load_kg, dtype=float)
     return 0.5 * G_M_PER_S2 * (ubw_kg * ctm_m * np.sin(torso_flexion_rad)
-                               + p.load_mass_kg * np.asarray(hd_m, dtype=float))
+                               + w_kg * np.asarray(hd_m, dtype=float))
 
 
 def spring_torque_nm(hip_flexion_rad, p: TorqueParams):

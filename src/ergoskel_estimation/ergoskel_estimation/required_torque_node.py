@@ -1,12 +1,13 @@
 """required_torque: the hip torque to supply, the spring's share, the motor's setpoint, and BCF.
 
-    /estimation/hd (PointStamped) ──┬─> /estimation/required_torque (WrenchStamped, torque.x)
-    /exo/joint_states (JointState) ─┘   /control/spring_torque, /control/torque_command
-                                        /estimation/bcf (WrenchStamped, force.z)
+    /estimation/hd (PointStamped) ─────┬─> /estimation/required_torque (WrenchStamped, torque.x)
+    /insole/right/load (WrenchStamped) ┤   /control/spring_torque, /control/torque_command
+    /exo/joint_states (JointState) ────┘   /estimation/bcf (WrenchStamped, force.z)
+                                           /estimation/load (Vector3Stamped: kg, state, m/s^2)
     /motor/joint_state (JointState) ──> /estimation/bcf_assisted (WrenchStamped, force.z)
 """
 
-from geometry_msgs.msg import PointStamped, WrenchStamped
+from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
@@ -18,6 +19,7 @@ from ergoskel_common.sync import Joiner
 
 from . import required_torque as rt
 from .bcf import bcf_n
+from .dynamics import BodyMoment
 
 
 class RequiredTorqueNode(Node):
@@ -25,7 +27,8 @@ class RequiredTorqueNode(Node):
     def __init__(self):
         super().__init__('required_torque')
         self.params = StageParameters(self, rt.TorqueParams)
-        self.inputs = Joiner(exact=('hd',), hold=('angles',))
+        self.inputs = Joiner(exact=('hd', 'force'), hold=('angles',))
+        self.body = BodyMoment()  # the load and its filters: state across samples
         self.assisted = Joiner(exact=('sample', 'motor'))  # this node's sample + delivered torque
         def out(topic, frame):
             return StampedPublisher(self, WrenchStamped, topic, frame)
@@ -34,7 +37,9 @@ class RequiredTorqueNode(Node):
         self.command_out = out(C.TORQUE_COMMAND, C.HIP_FRAME)
         self.bcf_out = out(C.BCF, C.L5S1_FRAME)
         self.bcf_assisted_out = out(C.BCF_ASSISTED, C.L5S1_FRAME)
+        self.load_out = StampedPublisher(self, Vector3Stamped, C.LOAD, C.L5S1_FRAME)
         subscribe(self, PointStamped, C.HD, self.on_hd)
+        subscribe(self, WrenchStamped, C.INSOLE_LOAD, self.on_force)
         subscribe(self, JointState, C.JOINT_STATES, self.on_joints)
         subscribe(self, JointState, C.MOTOR_JOINT, self.on_motor)
 
@@ -42,10 +47,14 @@ class RequiredTorqueNode(Node):
         for m in msgs:
             self.compute(self.inputs.add('hd', stamp_ns(m), m.point.y))
 
+    def on_force(self, msgs):
+        for m in msgs:
+            self.compute(self.inputs.add('force', stamp_ns(m), m.wrench.force.z))
+
     def on_joints(self, msgs):
         for m in msgs:
-            self.compute(self.inputs.add('angles', stamp_ns(m),
-                                         tuple(joint_values(m, C.DEVICE_JOINTS)[0])))
+            pos, vel = joint_values(m, C.DEVICE_JOINTS)
+            self.compute(self.inputs.add('angles', stamp_ns(m), (*pos, *vel)))
 
     def on_motor(self, msgs):
         for m in msgs:
@@ -54,15 +63,19 @@ class RequiredTorqueNode(Node):
     def compute(self, samples):
         p = self.params.config
         for t, s in samples:
-            hip, torso = s['angles']
-            body = rt.body_torque_nm(torso, s['hd'], p)
+            hip, torso, hip_rate, torso_rate = s['angles']
+            est = self.body.step(t, s['force'], torso, torso_rate, hip_rate, s['hd'], p)
+            body = est.body_torque_nm
             spring = rt.spring_torque_nm(hip, p)
             command = rt.command_torque_nm(body, spring, torso, p)
             for out, torque_nm in ((self.body_out, body), (self.spring_out, spring),
                                    (self.command_out, command)):
                 out.msg.wrench.torque.x = float(torque_nm)
                 out.publish(t)
-            args = (torso, s['hd'], p.body_mass_kg, p.height_m, p.load_mass_kg)
+            v = self.load_out.msg.vector
+            v.x, v.y, v.z = float(est.load_kg), float(est.load_state), float(est.load_acc_z)
+            self.load_out.publish(t)
+            args = (torso, s['hd'], p.body_mass_kg, p.height_m, est.load_kg)
             self.bcf_out.msg.wrench.force.z = float(bcf_n(*args))
             self.bcf_out.publish(t)
             self.relieve(self.assisted.add('sample', t, (args, spring)))

@@ -6,7 +6,9 @@ from pathlib import Path
 
 import pytest
 
+from ergoskel_estimation.required_torque import SEED_MODEL
 from ergoskel_runtime.bagio import BagError
+from ergoskel_runtime.graph import GraphParams
 from ergoskel_lab.experiments import ASSISTS, experiments
 
 BAGS = Path(__file__).resolve().parents[3] / 'bags'
@@ -15,7 +17,8 @@ BAGS = Path(__file__).resolve().parents[3] / 'bags'
 @pytest.fixture(scope='module')
 def ran(tmp_path_factory):
     out = tmp_path_factory.mktemp('exp') / 'out'
-    return out, experiments([BAGS / 'stoop_10kg', BAGS / 'squat_15kg'], out)
+    seed = GraphParams().updated('required_torque', SEED_MODEL)  # the seed's figures
+    return out, experiments([BAGS / 'stoop_10kg', BAGS / 'squat_15kg'], out, seed)
 
 
 def test_one_row_per_bag_and_assist_with_the_command_scaling_with_assist(ran):

@@ -37,7 +37,7 @@ from ergoskel_common.params import ParamError, build, infos
 from ergoskel_control.pid import Pid, PidParams
 from ergoskel_control.safety import Fault, FrozenRun, SafetyParams, Supervisor, frozen_flags, \
     reading_faults
-from ergoskel_estimation import bcf, hd, required_torque as rt
+from ergoskel_estimation import bcf, dynamics, hd, required_torque as rt
 from ergoskel_motor_sim.dc_motor import DcMotor, MotorParams
 from ergoskel_sensing import cop, insole
 
@@ -143,7 +143,7 @@ def sample_clock(t_ns: np.ndarray, period_ns: int, max_fill: int
 
 def estimate(voltage: np.ndarray, theta: np.ndarray, alpha: np.ndarray, p: GraphParams
              ) -> dict[str, np.ndarray]:
-    """The memoryless stages on whole arrays: insole to motor torque setpoint."""
+    """The memoryless stages on whole arrays: insole to HD and the spring torque."""
     with np.errstate(invalid='ignore', over='ignore'):  # NaN in, NaN out, zero command
         return _estimate(voltage, theta, alpha, p)
 
@@ -152,13 +152,30 @@ def _estimate(voltage, theta, alpha, p):
     forces, saturated = insole.sensor_forces(voltage, p.insole)
     total = insole.total_force(forces, p.insole)
     cop_m = cop.cop_x(forces, p.cop)
-    hd_m = hd.hd_m(total, cop_m, theta, p.hd)
-    tq = p.required_torque
-    body = rt.body_torque_nm(theta, hd_m, tq)
-    spring = rt.spring_torque_nm(alpha, tq)
     return {'force_n': forces, 'saturated': saturated, 'total_force_n': total, 'cop_m': cop_m,
-            'hd_m': hd_m, 'body_torque_nm': body, 'spring_torque_nm': spring,
-            'command_torque_nm': rt.command_torque_nm(body, spring, theta, tq)}
+            'hd_m': hd.hd_m(total, cop_m, theta, p.hd),
+            'spring_torque_nm': rt.spring_torque_nm(alpha, p.required_torque)}
+
+
+def body_moment(sig: dict, ticks, real, theta, theta_dot, alpha_dot, segments) -> dict:
+    """tau_1, the load and the L5/S1 moment, stepped on the sample ticks as the node does.
+
+    The stage has state (the load, its filters), so it steps once per insole
+    sample, through every parameter segment in turn; a watchdog tick holds its
+    sample's values.
+    """
+    n = ticks.size
+    idx = np.flatnonzero(real)
+    out = {}
+    state = dynamics.BodyMoment()
+    for (k0, p), (k1, _) in zip(segments, segments[1:] + [(n, None)]):
+        i = idx[(idx >= k0) & (idx < k1)]
+        part = dynamics.run(ticks[i], sig['total_force_n'][i], theta[i], theta_dot[i],
+                            alpha_dot[i], sig['hd_m'][i], p.required_torque, state)
+        for key, v in part.items():
+            out.setdefault(key, np.full(n, np.nan))[i] = v
+    own = np.maximum.accumulate(np.where(real, np.arange(n), 0))  # the tick's real sample
+    return {key: v[own] for key, v in out.items()}
 
 
 def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
@@ -186,6 +203,7 @@ def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
     theta = joints['torso_flexion_rad'][ji]
     alpha = joints['hip_flexion_rad'][ji]
     alpha_dot = joints['hip_velocity_rad_s'][ji]
+    theta_dot = joints['torso_velocity_rad_s'][ji]
     plant_rate = (held(plant['stamp_ns'], plant['hip_velocity_rad_s'], ticks)
                   if plant['stamp_ns'].size else np.zeros(0))
 
@@ -205,7 +223,14 @@ def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
             if key not in sig:
                 sig[key] = np.empty((n, *v.shape[1:]), dtype=v.dtype)
             sig[key][k0:k1] = v
-    forces, command = sig['force_n'], sig['command_torque_nm']
+    sig.update(body_moment(sig, ticks, real, theta, theta_dot, alpha_dot, segments))
+    command = np.empty(n)
+    for (k0, p), (k1, _) in zip(segments, segments[1:] + [(n, None)]):
+        command[k0:k1] = rt.command_torque_nm(sig['body_torque_nm'][k0:k1],
+                                              sig['spring_torque_nm'][k0:k1], theta[k0:k1],
+                                              p.required_torque)
+    sig['command_torque_nm'] = command
+    forces = sig['force_n']
 
     # What the supervisor sees in the readings, for every tick at once.
     frozen = frozen_flags(np.column_stack([volts[f'voltage{i}'] for i in
@@ -268,7 +293,7 @@ def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
     spring = sig['spring_torque_nm']
     device_moment = 2.0 * (spring + measured)  # both sides of the device
     tq = params.required_torque
-    args = (theta, sig['hd_m'], tq.body_mass_kg, tq.height_m, tq.load_mass_kg)
+    args = (theta, sig['hd_m'], tq.body_mass_kg, tq.height_m, sig['load_kg'])
     with np.errstate(invalid='ignore', over='ignore'):
         sig['bcf_n'] = bcf.bcf_n(*args)
         sig['bcf_assisted_n'] = bcf.bcf_n(*args, device_moment)
@@ -309,5 +334,5 @@ def output_streams(sig: dict, params: GraphParams
         pick(T.TORQUE_COMMAND, real), pick(T.CURRENT_COMMAND, real),
         pick(T.SAFETY_COMMAND, None), pick(T.MOTOR_JOINT, None),
         pick(T.MOTOR_ELECTRICAL, None, voltage_v='voltage_v_motor'),
-        pick(T.BCF, real), pick(T.BCF_ASSISTED, real),
+        pick(T.BCF, real), pick(T.BCF_ASSISTED, real), pick(T.LOAD, real),
     ]

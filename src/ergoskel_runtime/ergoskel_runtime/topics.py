@@ -143,6 +143,12 @@ APPLIED_FORCES = CloudTopic(
     'calibration bench: the dynamometer force pressed on each sensor, N',
     point_fields=C.APPLIED_POINT_FIELDS)
 
+TRUTH_L5S1 = Topic(C.TRUTH_L5S1, WRENCH_STAMPED, C.L5S1_FRAME,
+                   {'l5s1_moment_nm': 'wrench.torque.x', 'hand_load_n': 'wrench.force.z'},
+                   'generated trials only: the true net L5/S1 moment of the lifter '
+                   '(top-down inverse dynamics, both sides, extension positive) N.m, and the '
+                   'vertical force the hands carry N')
+
 INPUT_TOPICS = (*MARKER_TOPICS.values(), FORCEPLATE_WRENCH, FORCEPLATE_COP, INSOLE_VOLTAGE,
                 JOINT_STATES)
 REQUIRED_INPUTS = (INSOLE_VOLTAGE, JOINT_STATES)
@@ -197,9 +203,14 @@ BCF_ASSISTED = Topic(C.BCF_ASSISTED, WRENCH_STAMPED, C.L5S1_FRAME,
                      {'bcf_assisted_n': 'wrench.force.z'},
                      'back compressive force with spring and motor, N')
 
+LOAD = Topic(C.LOAD, VECTOR3_STAMPED, C.L5S1_FRAME,
+             {'load_kg': 'vector.x', 'load_state': 'vector.y', 'load_acc_z': 'vector.z'},
+             'load in the hands from the insole: vector.x = mass kg, vector.y = state '
+             '(0 no load, 1 lifting, 2 holding), vector.z = its vertical acceleration m/s^2')
+
 OUTPUT_TOPICS = (INSOLE_FORCES, INSOLE_COP, INSOLE_LOAD, HD, REQUIRED_TORQUE, SPRING_TORQUE,
                  TORQUE_COMMAND, CURRENT_COMMAND, SAFETY_COMMAND, MOTOR_JOINT, MOTOR_ELECTRICAL,
-                 BCF, BCF_ASSISTED)
+                 BCF, BCF_ASSISTED, LOAD)
 
 
 def diagnostic(stamp_ns: int, level: int, message: str, values: dict):

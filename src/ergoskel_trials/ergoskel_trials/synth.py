@@ -55,6 +55,7 @@ ARM_M = 0.050                       # upper arm + forearm + hand, one side
 TRUNK_HEAD_M = 0.678 - 2 * ARM_M    # HAT less the arms
 SHANK_COM, THIGH_COM = 0.567, 0.433  # shank from the knee is 1 - 0.433
 TRUNK_COM = 0.626                   # HAT COM from the hip towards the shoulder, Winter
+TRUNK_GYRATION = 0.496              # HAT radius of gyration about its COM / length, Winter
 ARM_COM = 0.47                      # arm COM from the shoulder, fraction of shoulder-finger
 # Stature fractions (Winter Fig. 4.1).
 ANKLE_H, SHANK_L, THIGH_L, TRUNK_L, ARM_L, FOOT_L = 0.039, 0.246, 0.245, 0.288, 0.40, 0.152
@@ -221,6 +222,9 @@ def simulate(spec: LiftSpec) -> dict:
                'RANK': marker(ankle, 0.09), 'RFIN': marker(hand, 0.20),
                'RTOE': marker(toe, 0.08), 'RHEE': marker(heel, 0.08)}
     pelvis_true = 0.5 * (rasi + rpsi)
+    hand_load_n = spec.load_kg * hold * (G + np.gradient(np.gradient(hand[:, 1], dt), dt))
+    moment = l5s1_moment_nm(pelvis_true, hip, shoulder, hand, theta, spec.load_kg * hold, M, H,
+                            dt)
     return {
         't_s': t, 'markers': markers,
         'grf_n': np.column_stack([np.zeros_like(t), fy_right, f_right]), 'cop_y_m': cop_y,
@@ -229,8 +233,40 @@ def simulate(spec: LiftSpec) -> dict:
         'hip_velocity_rad_s': alpha_dot, 'torso_velocity_rad_s': theta_dot,
         'true': {'torso_flexion_rad': theta, 'hip_flexion_rad': alpha,
                  'hd_m': hand[:, 0] - pelvis_true[:, 0], 'load_in_hand': hold,
-                 'foot_force_n': f_right, 'cop_insole_m': sole_x},
+                 'foot_force_n': f_right, 'cop_insole_m': sole_x,
+                 'l5s1_moment_nm': moment, 'hand_load_n': hand_load_n},
     }
+
+
+def l5s1_moment_nm(l5s1, hip, shoulder, hand, theta, load_in_hand_kg, body_mass_kg, height_m,
+                   dt):
+    """True net L5/S1 moment [N.m], extension positive, by top-down inverse dynamics.
+
+    The segments above L5/S1 (the pelvis-marker mean) are the trunk with the head,
+    the two arms and what the hands carry. For each, Newton-Euler about the moving
+    point L5/S1 (positions (n, 2), y anterior, z up):
+
+        M = sum_i m_i [r_iy (a_iz + g) - r_iz a_iy] + I_trunk * (-theta'')
+
+    r_i from L5/S1 to the COM, a_i the COM's acceleration, both differentiated
+    twice from the simulated positions. The load counts with the share the hands
+    hold (``load_in_hand_kg``): until lift-off the floor carries the rest, and a
+    load on the floor adds nothing. The arms hang and translate, so only the trunk
+    rotates. Both sides of the body: this is the whole L5/S1 moment, not one side's.
+    """
+    def acc(x):
+        return np.gradient(np.gradient(x, dt, axis=0), dt, axis=0)
+
+    m_trunk = TRUNK_HEAD_M * body_mass_kg
+    trunk_len = TRUNK_L * height_m
+    segs = [(m_trunk, hip + TRUNK_COM * (shoulder - hip)),
+            (2 * ARM_M * body_mass_kg, shoulder + ARM_COM * (hand - shoulder)),
+            (np.asarray(load_in_hand_kg, dtype=float), hand)]
+    moment = -m_trunk * (TRUNK_GYRATION * trunk_len) ** 2 * acc(theta)
+    for m, com in segs:
+        r, a = com - l5s1, acc(com)
+        moment = moment + m * (r[:, 0] * (a[:, 1] + G) - r[:, 1] * a[:, 0])
+    return moment
 
 
 LOBE_SIGMA_M = 0.05  # width of the pressure lobe over the sensors: about their spacing
@@ -326,6 +362,7 @@ def write_trial(path, spec: LiftSpec) -> dict:
     volt.update({f'x{i}': np.full(n, sx[i]) for i in range(T.SENSOR_COUNT)})
     streams.append((T.INSOLE_VOLTAGE, volt))
     streams.append((T.JOINT_STATES, {k: trial[k] for k in T.JOINT_STATES.fields}))
+    streams.append((T.TRUTH_L5S1, {k: trial['true'][k] for k in T.TRUTH_L5S1.fields}))
     write_bag(path, stamps, [(topic, signals, None) for topic, signals in streams])
     return trial
 

@@ -1,0 +1,167 @@
+"""The L5/S1 moment of the upper body and the load: sagittal top-down Newton-Euler.
+
+Above L5/S1 sit three bodies (docs/dynamics.md has the sources and the figure):
+
+* the trunk with the head, mass ``trunk_mass_fraction`` BW: Winter's HAT, a
+  rigid segment from the hip joint to the shoulder (``hip_shoulder_fraction``
+  HT) at the torso flexion theta, its COM ``trunk_com_fraction`` of the way up,
+  its radius of gyration ``trunk_gyration_fraction`` of the length;
+* the two arms, ``2 arm_mass_fraction`` BW, hanging from the shoulder to the
+  hands, which are HD ahead of L5/S1 (Eq. 9); they move with the shoulder and
+  do not turn;
+* the load W, in the hands, moving with them.
+
+L5/S1 sits on the pelvis, ``l5s1_above_hip_fraction`` HT above the hip joint
+(and ``l5s1_ahead_of_hip_fraction`` ahead) when upright; the pelvis tilts by
+``pelvis_rotation_ratio`` times theta (the lumbo-pelvic rhythm). With r_i from
+L5/S1 to body i's COM (y anterior, z up) and a_i its acceleration,
+
+    M = sum_i m_i [r_iy (a_iz + g) - r_iz a_iy] - I_trunk theta''         [N.m]
+
+extension positive, the whole L5/S1 moment (both sides of the body). The
+accelerations relative to the hip joint come from theta, theta' and theta''
+(the device's torso angle, its rate, and the rate differentiated and
+low-passed); the hip joint's own vertical acceleration a_h from the sole
+force, whose rise over the standing weight is the body's vertical momentum
+change:
+
+    2 F - W_0 - W g = (M_up + W + m_legs) a_h + sum_i m_i a_iz,rel
+
+with M_up the trunk and arms and m_legs the leg mass that moves with the hip.
+The hip's horizontal acceleration is not seen by the device and is taken as 0.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from . import required_torque as rt
+from .load import LoadEstimator, LowPass2
+
+G = rt.G_M_PER_S2
+
+
+def _geometry(p: rt.TorqueParams):
+    ht, bw = p.height_m, p.body_mass_kg
+    length = p.hip_shoulder_fraction * ht
+    return dict(
+        rc=p.trunk_com_fraction * length, rs=length, arm=p.arm_length_fraction * ht,
+        m_t=p.trunk_mass_fraction * bw, m_a=2.0 * p.arm_mass_fraction * bw,
+        inertia=p.trunk_mass_fraction * bw * (p.trunk_gyration_fraction * length) ** 2,
+        qy=p.l5s1_ahead_of_hip_fraction * ht, qz=p.l5s1_above_hip_fraction * ht)
+
+
+def l5s1_moment_nm(theta, theta_dot, theta_ddot, hd_m, load_kg, hip_acc_z, p: rt.TorqueParams):
+    """Net L5/S1 moment [N.m] (extension positive, both sides) of trunk, arms and load.
+
+    Radians, rad/s, rad/s^2, m, kg, and the hip joint's vertical acceleration
+    m/s^2; arrays broadcast, NaN in gives NaN out.
+    """
+    th = np.asarray(theta, dtype=float)
+    w, wd = np.asarray(theta_dot, dtype=float), np.asarray(theta_ddot, dtype=float)
+    hd, m_l = np.asarray(hd_m, dtype=float), np.asarray(load_kg, dtype=float)
+    ah = np.asarray(hip_acc_z, dtype=float)
+    g = _geometry(p)
+    s, c = np.sin(th), np.cos(th)
+    # L5/S1 on the pelvis, from the hip: position and acceleration (hip not moving sideways).
+    rho = p.pelvis_rotation_ratio
+    ph, pw, pwd = rho * th, rho * w, rho * wd
+    sp, cp = np.sin(ph), np.cos(ph)
+    py, pz = g['qy'] * cp + g['qz'] * sp, -g['qy'] * sp + g['qz'] * cp
+    dpy, dpz = -g['qy'] * sp + g['qz'] * cp, -g['qy'] * cp - g['qz'] * sp
+    pay, paz = pwd * dpy - pw * pw * py, pwd * dpz - pw * pw * pz + ah
+
+    def point(r):  # position and acceleration of the point r up the trunk from the hip
+        return (r * s, r * c, r * (wd * c - w * w * s), r * (-wd * s - w * w * c) + ah)
+
+    def moment(m, y, z, ay, az):  # about the moving L5/S1, absolute accelerations
+        return m * ((y - py) * (az + G) - (z - pz) * ay)
+
+    ty, tz, tay, taz = point(g['rc'])
+    sy, sz, say, saz = point(g['rs'])
+    k = g['arm'] * p.arm_com_fraction
+    hand_y = py + hd
+    arm_y = (1.0 - p.arm_com_fraction) * sy + p.arm_com_fraction * hand_y
+    del pay, paz  # the moment is about L5/S1 however it moves: its acceleration drops out
+    return (moment(g['m_t'], ty, tz, tay, taz) + moment(g['m_a'], arm_y, sz - k, say, saz)
+            + moment(m_l, hand_y, sz - g['arm'], say, saz) - g['inertia'] * wd)
+
+
+def hip_acceleration(theta, theta_dot, theta_ddot, rise_n, load_kg, p: rt.TorqueParams):
+    """The hip joint's vertical acceleration a_h [m/s^2] from the sole-force rise 2F - W_0 [N]."""
+    th = np.asarray(theta, dtype=float)
+    w, wd = np.asarray(theta_dot, dtype=float), np.asarray(theta_ddot, dtype=float)
+    g = _geometry(p)
+    m_l = np.asarray(load_kg, dtype=float)
+    rel = -(wd * np.sin(th) + w * w * np.cos(th)) * (g['m_t'] * g['rc'] + (g['m_a'] + m_l) * g['rs'])
+    moving = g['m_t'] + g['m_a'] + m_l + p.legs_moving_fraction * p.body_mass_kg
+    return (np.asarray(rise_n, dtype=float) - m_l * G - rel) / moving
+
+
+@dataclasses.dataclass
+class Sample:
+    """What one insole sample gives: tau_1 (one side) and what it was made from."""
+
+    body_torque_nm: float  # half the L5/S1 moment, never below 0: the device only extends
+    load_kg: float
+    load_state: int
+    load_acc_z: float    # the hands' (and load's) vertical acceleration, m/s^2
+    l5s1_moment_nm: float
+
+
+class BodyMoment:
+    """tau_1 sample by sample, for the node and the replay alike (state: filters, load)."""
+
+    def __init__(self) -> None:
+        self.load = LoadEstimator()
+        self.accel = LowPass2()
+        self.base = LowPass2()
+        self._last = None  # (stamp_ns, theta_dot) of the last finite sample
+
+    def step(self, stamp_ns: int, foot_force_n: float, theta: float, theta_dot: float,
+             hip_rate: float, hd_m: float, p: rt.TorqueParams) -> Sample:
+        ok = all(map(math.isfinite, (foot_force_n, theta, theta_dot, hip_rate, hd_m)))
+        if not ok or (self._last is not None and stamp_ns <= self._last[0]):
+            # A sample that cannot be used changes no state: tau_1 NaN, so the command is 0.
+            return Sample(math.nan, self.load.mass_kg, int(self.load.state), math.nan, math.nan)
+        if self._last is None:
+            dt, wd_raw = 0.0, 0.0
+        else:
+            dt = (stamp_ns - self._last[0]) * 1e-9
+            wd_raw = (theta_dot - self._last[1]) / dt
+        self._last = (stamp_ns, theta_dot)
+        if dt > 0.0:
+            wd = self.accel.step(wd_raw, dt, p.rate_filter_s)
+            mass, state = self.load.step(dt, foot_force_n, theta, theta_dot, hip_rate, wd, p)
+        else:
+            mass, state = self.load.mass_kg, self.load.state
+            wd = self.accel.step(0.0, 1.0, p.rate_filter_s)
+        w0 = self.load.standing_weight_n(p)
+        if p.model == 'static':
+            m = float(rt.body_torque_nm(theta, hd_m, p, mass)) * 2.0
+            return Sample(max(0.5 * m, 0.0), mass, int(state), 0.0, m)
+        if math.isfinite(w0) and math.isfinite(self.load.force_n):
+            rise = self.load.force_n - w0
+            a0_raw = float(hip_acceleration(theta, theta_dot, wd, rise, mass, p))
+        else:
+            a0_raw = 0.0
+        a0 = self.base.step(a0_raw, dt if dt > 0.0 else 1.0, p.force_filter_s)
+        m = float(l5s1_moment_nm(theta, theta_dot, wd, hd_m, mass, a0, p))
+        rs = p.hip_shoulder_fraction * p.height_m
+        a_hand = rs * (-wd * math.sin(theta) - theta_dot ** 2 * math.cos(theta)) + a0
+        return Sample(max(0.5 * m, 0.0), mass, int(state), a_hand, m)
+
+
+def run(stamp_ns, foot_force_n, theta, theta_dot, hip_rate, hd_m, p: rt.TorqueParams,
+        state: BodyMoment | None = None) -> dict[str, np.ndarray]:
+    """:meth:`BodyMoment.step` over arrays (the replay's way); ``state`` carries on a run."""
+    bm = state or BodyMoment()
+    rows = [bm.step(*args, p) for args in zip(
+        np.asarray(stamp_ns).tolist(), np.asarray(foot_force_n, dtype=float).tolist(),
+        np.asarray(theta, dtype=float).tolist(), np.asarray(theta_dot, dtype=float).tolist(),
+        np.asarray(hip_rate, dtype=float).tolist(), np.asarray(hd_m, dtype=float).tolist())]
+    return {f.name: np.array([getattr(r, f.name) for r in rows], dtype=float)
+            for f in dataclasses.fields(Sample)}

@@ -44,8 +44,56 @@ required_torque:
     body_mass_kg: 78.0
     # wearer stature HT [m, range [1.2, 2.2]]
     height_m: 1.75
-    # load handled in the task, W in Eq. 2.1 (applied throughout, as in the seed) [kg, range [0, 50]]
+    # W in Eq. 2.1 when load_mode is fixed (the override of the estimate): counted throughout, as in the seed [kg, range [0, 50]]
     load_mass_kg: 10.0
+    # ceiling of the estimated load (NIOSH recommended weight limit 23 kg, rounded up) [kg, range [0, 50]]
+    max_load_kg: 25.0
+    # tau_1 from the seed's static formula (static) or the Newton-Euler L5/S1 moment of trunk, arms and load (dynamic); docs/dynamics.md [-]
+    model: dynamic
+    # W read from the insole, capped at load_mass_kg (estimated), or load_mass_kg throughout (fixed) [-]
+    load_mode: estimated
+    # both feet's force standing without load, from a calibration step; 0 = take it from the first baseline_s of quiet stance [N, range [0, 3000]]
+    standing_weight_n: 0.0
+    # quiet stance (upright and still) averaged for the standing weight [s, range [0.05, 10]]
+    baseline_s: 0.5
+    # torso and hip faster than this are moving: the sole force is not read as load [rad/s, range [0.001, 2]]
+    still_rate_rad_s: 0.1
+    # torso angular acceleration (filtered) above which the body is not still [rad/s^2, range [0.01, 20]]
+    still_acc_rad_s2: 0.5
+    # how long torso and hip must stay slow before the sole force is read as load [s, range [0, 2]]
+    still_s: 0.15
+    # force rise (as a mass) above standing that starts a grasp, torso flexed and still [kg, range [0.1, 20]]
+    load_on_kg: 1.0
+    # rise below which the hands hold nothing (set-down), torso still [kg, range [0, 20]]
+    load_off_kg: 0.5
+    # fastest change of the load estimate: a grasp or set-down ramps the torque [kg/s, range [1, 1000]]
+    load_rate_kg_s: 150.0
+    # time constant of the low-pass on the sole force (each of two stages) [s, range [0.001, 1]]
+    force_filter_s: 0.015
+    # time constant of the low-pass on the torso angular acceleration (two stages) [s, range [0.001, 1]]
+    rate_filter_s: 0.015
+    # trunk with head / BW: Winter (2009) Table 4.1 HAT 0.678 less both arms [1, range [0.2, 0.8]]
+    trunk_mass_fraction: 0.578
+    # one arm with hand / BW, Winter (2009) Table 4.1 (0.028 + 0.016 + 0.006) [1, range [0, 0.2]]
+    arm_mass_fraction: 0.05
+    # trunk COM from the hip joint / hip-shoulder length (Winter Table 4.1, HAT) [1, range [0, 1]]
+    trunk_com_fraction: 0.626
+    # hip joint to shoulder / HT, the trunk segment (Winter Fig. 4.1: 0.818 - 0.530) [1, range [0.1, 0.5]]
+    hip_shoulder_fraction: 0.288
+    # L5/S1 above the hip joint / HT, pelvis upright (0.0975 m at 1.75 m; docs/dynamics.md) [1, range [0, 0.2]]
+    l5s1_above_hip_fraction: 0.0557
+    # L5/S1 ahead of the hip joint / HT, pelvis upright (-0.01 m at 1.75 m) [1, range [-0.1, 0.1]]
+    l5s1_ahead_of_hip_fraction: -0.0057
+    # pelvis tilt / torso flexion (lumbo-pelvic rhythm; docs/dynamics.md) [1, range [0, 1]]
+    pelvis_rotation_ratio: 0.6
+    # shoulder to hand grip / HT (Winter Fig. 4.1) [1, range [0.1, 0.6]]
+    arm_length_fraction: 0.4
+    # arm COM from the shoulder / arm length (Winter Table 4.1, total arm) [1, range [0, 1]]
+    arm_com_fraction: 0.47
+    # trunk radius of gyration about its COM / hip-shoulder length (Winter HAT) [1, range [0, 1]]
+    trunk_gyration_fraction: 0.496
+    # leg mass / BW that moves up and down with L5/S1 (thighs about the knee: 2 x 0.100 x 0.567, Winter) [1, range [0, 0.4]]
+    legs_moving_fraction: 0.113
     # UBW / BW (seed pseudo code 3.1.1) [1, range [0.3, 0.7]]
     upper_body_mass_fraction: 0.48
     # CTM / HT, L5/S1 to upper-body centre of mass (seed pseudo code 3.1.2) [1, range [0.1, 0.4]]

@@ -65,3 +65,8 @@
   depth: 1000
   reliability: reliable
   durability: volatile
+/estimation/load:
+  history: keep_last
+  depth: 1000
+  reliability: reliable
+  durability: volatile

@@ -36,7 +36,8 @@ NODES = (('ergoskel_sensing', 'insole'), ('ergoskel_sensing', 'cop'),
 OUTPUTS = ('/insole/right/forces', '/insole/right/cop', '/insole/right/load', '/estimation/hd',
            '/estimation/required_torque', '/control/spring_torque', '/control/torque_command',
            '/control/current_command', '/safety/motor_command', '/motor/joint_state',
-           '/motor/electrical', '/estimation/bcf', '/estimation/bcf_assisted', '/diagnostics')
+           '/motor/electrical', '/estimation/bcf', '/estimation/bcf_assisted', '/estimation/load',
+           '/diagnostics')
 INPUTS = ('/insole/right/voltage', '/exo/joint_states')  # what the graph takes from a bag
 CLOCK_STEP_S = 0.002  # of bag time between two /clock ticks of a played bag
 

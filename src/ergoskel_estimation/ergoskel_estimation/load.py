@@ -17,7 +17,7 @@ a state machine, stepped once per insole sample:
 * ``NO_LOAD`` (0): mass 0. Torso flexed beyond ``engage_start_rad``, still,
   and ``e`` above ``load_on_kg``: the hands are taking a load -> ``LIFTING``.
 * ``LIFTING`` (1): the load may still rest on the floor; the mass is what the
-  hands carry, ``e`` (0 to ``load_mass_kg``), followed while still. When the
+  hands carry, ``e`` (0 to ``max_load_kg``), followed while still. When the
   body starts to move (a rate or the acceleration over its limit) it has lifted off -> ``HOLDING`` with the last still
   mass, or back to ``NO_LOAD`` if that is below ``load_on_kg``; ``e`` falling
   below ``load_off_kg`` while still -> ``NO_LOAD``.
@@ -113,7 +113,7 @@ class LoadEstimator:
             return
         if not math.isfinite(w0):
             return
-        rise = min(max((f - w0) / G_M_PER_S2, 0.0), p.load_mass_kg)
+        rise = min(max((f - w0) / G_M_PER_S2, 0.0), p.max_load_kg)
         if self.state == LoadState.NO_LOAD:
             if still and torso_rad > p.engage_start_rad and rise > p.load_on_kg:
                 self.state, self.mass_kg = LoadState.LIFTING, rise

@@ -25,7 +25,7 @@ reason to push on a person.
 ``model`` picks what tau_1 is: ``static`` is the seed's formula above;
 ``dynamic`` is half the L5/S1 moment of :mod:`.dynamics` (Newton-Euler of the
 trunk, arms and load). ``load_mode`` picks W: ``estimated`` reads it from the
-insole (:mod:`.load`, ``load_mass_kg`` the ceiling), ``fixed`` takes
+insole (:mod:`.load`, ``max_load_kg`` the ceiling), ``fixed`` takes
 ``load_mass_kg`` for the whole trial, as the seed did. docs/dynamics.md has
 the equations and the validation that chose the defaults.
 """
@@ -55,8 +55,11 @@ class TorqueParams:
     height_m: float = param(1.75, unit='m', low=1.2, high=2.2, doc='wearer stature HT')
     load_mass_kg: float = param(
         10.0, unit='kg', low=0.0, high=50.0,
-        doc='W in Eq. 2.1: the ceiling of the estimated load, or the load itself with '
-            'load_mode fixed (then counted throughout, as in the seed)')
+        doc='W in Eq. 2.1 when load_mode is fixed (the override of the estimate): counted '
+            'throughout, as in the seed')
+    max_load_kg: float = param(
+        25.0, unit='kg', low=0.0, high=50.0,
+        doc='ceiling of the estimated load (NIOSH recommended weight limit 23 kg, rounded up)')
     model: str = param(
         'dynamic', unit='-',
         doc='tau_1 from the seed\'s static formula (static) or the Newton-Euler L5/S1 '
@@ -91,10 +94,10 @@ class TorqueParams:
         150.0, unit='kg/s', low=1.0, high=1000.0,
         doc='fastest change of the load estimate: a grasp or set-down ramps the torque')
     force_filter_s: float = param(
-        0.03, unit='s', low=0.001, high=1.0,
+        0.015, unit='s', low=0.001, high=1.0,
         doc='time constant of the low-pass on the sole force (each of two stages)')
     rate_filter_s: float = param(
-        0.03, unit='s', low=0.001, high=1.0,
+        0.015, unit='s', low=0.001, high=1.0,
         doc='time constant of the low-pass on the torso angular acceleration (two stages)')
     trunk_mass_fraction: float = param(
         0.578, unit='1', low=0.2, high=0.8,

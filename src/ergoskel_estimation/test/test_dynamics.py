@@ -1,0 +1,97 @@
+"""The Newton-Euler L5/S1 moment: by hand when still, and against finite differences moving."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ergoskel_common.params import build
+from ergoskel_estimation import dynamics, required_torque as rt
+
+P = rt.TorqueParams()  # 78 kg, 1.75 m
+G = 9.81
+
+
+def test_still_moment_by_hand():
+    # Torso horizontal, pelvis tilted 54 deg; L5/S1 from the hip: (-0.01, 0.0975) m turned.
+    th = math.pi / 2
+    ph = 0.6 * th
+    qy, qz = -0.0057 * 1.75, 0.0557 * 1.75
+    py = qy * math.cos(ph) + qz * math.sin(ph)
+    length = 0.288 * 1.75
+    m_t, m_a = 0.578 * 78, 0.1 * 78
+    hd = 0.45
+    arm_y = 0.53 * length + 0.47 * (py + hd)  # arm COM between shoulder and hands
+    want = G * (m_t * (0.626 * length - py) + m_a * (arm_y - py) + 12.0 * hd)
+    # by hand: L5/S1 0.0730 m ahead of the hip; levers 0.2425, 0.4399 and 0.45 m
+    assert want == pytest.approx(G * (45.084 * 0.2425 + 7.8 * 0.4399 + 12.0 * 0.45), rel=1e-3)
+    got = dynamics.l5s1_moment_nm(th, 0.0, 0.0, hd, 12.0, 0.0, P)
+    assert got == pytest.approx(want, rel=1e-12)
+
+
+def test_moving_moment_matches_finite_differences_of_the_same_bodies():
+    # The same three bodies, positions from theta(t), accelerations by numerical
+    # differentiation, and Newton-Euler summed here: the analytic terms must agree.
+    dt = 1e-4
+    t = np.arange(0.0, 1.2, dt)
+    th = 0.7 + 0.5 * np.sin(4.0 * t)
+    hip_z = 0.05 * np.sin(3.0 * t)
+    w, wd = np.gradient(th, dt), np.gradient(np.gradient(th, dt), dt)
+    ah = np.gradient(np.gradient(hip_z, dt), dt)
+    length, ht = 0.288 * 1.75, 1.75
+    ph = 0.6 * th
+    qy, qz = -0.0057 * ht, 0.0557 * ht
+    l5 = np.stack([qy * np.cos(ph) + qz * np.sin(ph), -qy * np.sin(ph) + qz * np.cos(ph) + hip_z],
+                  -1)
+    up = np.stack([np.sin(th), np.cos(th)], -1)
+    hip = np.stack([np.zeros_like(t), hip_z], -1)
+    shoulder = hip + length * up
+    hd = 0.3
+    hand = np.stack([l5[:, 0] + hd, shoulder[:, 1] - 0.40 * ht], -1)
+    arm = shoulder + 0.47 * (hand - shoulder)
+    arm[:, 0] = 0.53 * shoulder[:, 0] + 0.47 * hand[:, 0]
+    arm[:, 1] = shoulder[:, 1] - 0.47 * 0.40 * ht
+    m_t, m_a, m_l = 0.578 * 78, 0.1 * 78, 8.0
+    inertia = m_t * (0.496 * length) ** 2
+    want = -inertia * wd
+    for m, com in ((m_t, hip + 0.626 * length * up), (m_a, arm), (m_l, hand)):
+        r = com - l5
+        a = np.gradient(np.gradient(com, dt, axis=0), dt, axis=0)
+        # hand and arm y follow L5/S1 + HD in the model, not the shoulder: their horizontal
+        # acceleration in the model is the shoulder's, so take it from there
+        if m is not m_t:
+            a[:, 0] = np.gradient(np.gradient(shoulder[:, 0], dt), dt)
+        want = want + m * (r[:, 0] * (a[:, 1] + G) - r[:, 1] * a[:, 0])
+    got = dynamics.l5s1_moment_nm(th, w, wd, hd, m_l, ah, P)
+    inner = slice(100, -100)
+    np.testing.assert_allclose(got[inner], want[inner], rtol=0, atol=1e-3)
+    still = dynamics.l5s1_moment_nm(th, 0.0, 0.0, hd, m_l, 0.0, P)
+    assert np.max(np.abs(got - still)) > 20.0  # the motion matters: the dynamic terms count
+
+
+def test_hip_acceleration_inverts_the_sole_force():
+    # Trunk still at 40 deg, 10 kg held, the body rising at 1.5 m/s^2.
+    p = build(rt.TorqueParams, {})
+    moving = 78 * (0.578 + 0.1 + 0.113) + 10
+    rise = 10 * G + moving * 1.5
+    assert dynamics.hip_acceleration(0.7, 0.0, 0.0, rise, 10.0, p) == pytest.approx(1.5)
+
+
+def test_static_model_selected_is_the_seeds_formula():
+    p = build(rt.TorqueParams, rt.SEED_MODEL)
+    bm = dynamics.BodyMoment()
+    for k in range(5):
+        s = bm.step(k * 1_000_000, 380.0, 1.0, 0.0, 0.0, 0.4, p)
+    assert s.body_torque_nm == pytest.approx(float(rt.body_torque_nm(1.0, 0.4, p)))
+    assert s.load_kg == 10.0
+
+
+def test_unusable_samples_give_nan_and_change_no_state():
+    bm = dynamics.BodyMoment()
+    first = bm.step(0, 380.0, 0.5, 0.0, 0.0, 0.3, P)
+    assert math.isfinite(first.body_torque_nm)
+    for bad in ((1_000_000, math.nan, 0.5, 0.0, 0.0, 0.3), (0, 380.0, 0.5, 0.0, 0.0, 0.3)):
+        s = bm.step(*bad, P)
+        assert math.isnan(s.body_torque_nm) and s.load_kg == 0.0
+    assert bm.step(1_000_000, 380.0, 0.5, 0.0, 0.0, 0.3, P).body_torque_nm == pytest.approx(
+        first.body_torque_nm, rel=1e-9)

@@ -1,0 +1,84 @@
+"""The load estimator's states on hand-made sole-force sequences (1 kHz samples)."""
+
+import math
+
+import pytest
+
+from ergoskel_common.params import build
+from ergoskel_estimation import required_torque as rt
+from ergoskel_estimation.load import LoadEstimator, LoadState
+
+P = rt.TorqueParams()
+DT = 0.001
+W0 = 765.0  # both feet standing: the insole reads half
+
+
+def feed(est, seconds, foot_n, torso=0.0, rate=0.0, acc=0.0, p=P):
+    out = None
+    for _ in range(int(round(seconds / DT))):
+        out = est.step(DT, foot_n, torso, rate, 0.0, acc, p)
+    return out
+
+
+def stood():
+    est = LoadEstimator()
+    feed(est, 1.0, W0 / 2)
+    assert est.measured_weight_n == pytest.approx(W0)
+    return est
+
+
+def test_a_grasp_lift_and_set_down():
+    est = stood()
+    bent = math.radians(70)
+    # Bent over a box on the floor: nothing in the hands, nothing counted.
+    assert feed(est, 0.5, W0 / 2, bent) == (0.0, LoadState.NO_LOAD)
+    # The hands take 12 kg: the insole carries half of 12 g more.
+    mass, state = feed(est, 0.5, (W0 + 12 * 9.81) / 2, bent)
+    assert state == LoadState.LIFTING and mass == pytest.approx(12.0, abs=1e-6)
+    # Lifting: the trunk accelerates and the sole force swings by 30 kg; the load stays 12.
+    for force in (W0 + 42 * 9.81, W0 - 10 * 9.81):
+        mass, state = feed(est, 0.2, force / 2, bent, rate=-0.8, acc=-3.0)
+        assert (mass, state) == (pytest.approx(12.0, abs=1e-6), LoadState.HOLDING)
+    # Set down, still: the floor takes it back.
+    assert feed(est, 0.5, W0 / 2, bent) == (0.0, LoadState.NO_LOAD)
+
+
+def test_a_heavy_step_upright_is_no_load_and_a_ceiling_holds():
+    est = stood()
+    assert feed(est, 0.5, (W0 + 60 * 9.81) / 2) == (0.0, LoadState.NO_LOAD)  # upright
+    mass, state = feed(est, 0.5, (W0 + 60 * 9.81) / 2, math.radians(60))
+    assert state == LoadState.LIFTING and mass == P.max_load_kg
+
+
+def test_moving_force_is_not_read_and_short_stillness_is_not_enough():
+    est = stood()
+    bent = math.radians(50)
+    # Decelerating into the pose: force up 8 kg while the trunk still turns.
+    assert feed(est, 0.3, (W0 + 8 * 9.81) / 2, bent, rate=0.5, acc=2.0) == \
+        (0.0, LoadState.NO_LOAD)
+    # Still for less than still_s: not yet read.
+    assert feed(est, 0.5 * P.still_s, (W0 + 8 * 9.81) / 2, bent) == (0.0, LoadState.NO_LOAD)
+
+
+def test_standing_weight_from_calibration_and_fixed_override():
+    p = build(rt.TorqueParams, {'standing_weight_n': W0})
+    est = LoadEstimator()  # no quiet stance needed
+    mass, state = feed(est, 0.5, (W0 + 5 * 9.81) / 2, math.radians(40), p=p)
+    assert state == LoadState.LIFTING and mass == pytest.approx(5.0, abs=1e-6)
+    fixed = build(rt.TorqueParams, {'load_mode': 'fixed', 'load_mass_kg': 7.0})
+    assert LoadEstimator().step(DT, 1.0, 0.0, 3.0, 0.0, 0.0, fixed) == (7.0, LoadState.HOLDING)
+
+
+def test_non_finite_changes_nothing_and_mass_ramps():
+    est = stood()
+    before = est.step(DT, math.nan, 0.5, 0.0, 0.0, 0.0, P)
+    assert before == (0.0, LoadState.NO_LOAD)
+    # A grasp ramps the estimate at load_rate_kg_s, not in one step.
+    feed(est, P.still_s + 0.05, (W0 + 10 * 9.81) / 2, math.radians(60))
+    jumps = []
+    last = est.slewed_kg
+    for _ in range(50):
+        m, _ = est.step(DT, (W0 + 20 * 9.81) / 2, math.radians(60), 0.0, 0.0, 0.0, P)
+        jumps.append(m - last)
+        last = m
+    assert max(jumps) <= P.load_rate_kg_s * DT + 1e-12

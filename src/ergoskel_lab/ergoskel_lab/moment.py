@@ -1,0 +1,213 @@
+"""The graph's L5/S1 moment against a reference moment, per trial (docs/dynamics.md).
+
+The estimate is what the graph computes, ``2 tau_1`` before the device's
+"never flex" clamp (the ``l5s1_moment_nm`` of :func:`ergoskel_runtime.graph.run`),
+on the insole clock; the reference is a bag's ``/truth/l5s1_moment`` (the
+generator's inverse dynamics, or a lab's), held at the insole stamps. Per
+trial:
+
+* r: Pearson's correlation over the whole trial;
+* bias and 95 % limits of agreement (Bland-Altman, estimate - reference), N.m;
+* peak and time-of-peak error per movement, the worst of the trial. A movement
+  is a stretch where the device's torso rate exceeds ``MOVING_RAD_S``, widened
+  by ``PAD_S`` either side (the moment peaks where a movement starts or ends);
+  the estimate's peak in it against the reference's, as a percentage of the
+  reference's, and the time between them. Movements whose reference peak is
+  below a quarter of the trial's are left out (standing up empty, say).
+
+The targets (issue #12) are in :data:`TARGETS`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ergoskel_runtime import topics as T
+from ergoskel_runtime.align import held_index, in_stamp_order
+from ergoskel_runtime.bagio import BagError, read_topics
+from ergoskel_runtime.graph import GraphParams, run
+from ergoskel_runtime.replay import at_bag_rate, check_inputs
+
+MOVING_RAD_S = 0.05
+PAD_S = 0.15
+TARGETS = {'r': 0.95, 'bias_nm': 10.0, 'loa_nm': 30.0, 'peak_percent': 10.0, 'peak_time_s': 0.15}
+
+
+@dataclasses.dataclass(frozen=True)
+class MomentAgreement:
+    bag: str
+    model: str
+    n: int
+    r: float
+    bias_nm: float
+    loa_low_nm: float
+    loa_high_nm: float
+    peak_error_percent: float    # the movement with the largest |error|
+    peak_time_error_s: float     # likewise, estimate's peak time - reference's
+    peak_estimate_nm: float      # the trial's highest, estimate and reference
+    peak_reference_nm: float
+
+    def meets_targets(self) -> bool:
+        return (self.r >= TARGETS['r'] and abs(self.bias_nm) <= TARGETS['bias_nm']
+                and self.loa_low_nm >= -TARGETS['loa_nm']
+                and self.loa_high_nm <= TARGETS['loa_nm']
+                and abs(self.peak_error_percent) <= TARGETS['peak_percent']
+                and abs(self.peak_time_error_s) <= TARGETS['peak_time_s'])
+
+
+def movements(t_s: np.ndarray, torso_rate: np.ndarray) -> list[tuple[int, int]]:
+    """[start, end) sample ranges of the movements, widened by PAD_S, overlaps merged."""
+    moving = np.abs(np.nan_to_num(torso_rate)) > MOVING_RAD_S
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], moving.astype(int), [0]])))
+    out = []
+    for a, b in zip(edges[::2], edges[1::2]):
+        lo = int(np.searchsorted(t_s, t_s[a] - PAD_S))
+        hi = int(np.searchsorted(t_s, t_s[b - 1] + PAD_S, side='right'))
+        if out and lo <= out[-1][1]:
+            out[-1] = (out[-1][0], hi)
+        else:
+            out.append((lo, hi))
+    return out
+
+
+def agreement(bag: str, model: str, t_s, estimate, reference, torso_rate) -> MomentAgreement:
+    """The statistics of the module docstring; NaN samples dropped pairwise."""
+    e, ref = np.asarray(estimate, dtype=float), np.asarray(reference, dtype=float)
+    ok = np.isfinite(e) & np.isfinite(ref)
+    if np.count_nonzero(ok) < 3:
+        raise ValueError(f'{bag}: fewer than 3 samples with both a moment and a reference')
+    d = e[ok] - ref[ok]
+    bias, sd = float(np.mean(d)), float(np.std(d, ddof=1))
+    r = float(np.corrcoef(e[ok], ref[ok])[0, 1])
+    ef, rf = np.where(ok, e, -np.inf), np.where(ok, ref, -np.inf)
+    top = float(np.max(rf))
+    worst_pct, worst_dt = 0.0, 0.0
+    for lo, hi in movements(t_s, torso_rate):
+        i, j = lo + int(np.argmax(ef[lo:hi])), lo + int(np.argmax(rf[lo:hi]))
+        if rf[j] < 0.25 * top:
+            continue
+        pct = 100.0 * (ef[i] - rf[j]) / rf[j]
+        dt = float(t_s[i] - t_s[j])
+        worst_pct = pct if abs(pct) > abs(worst_pct) else worst_pct
+        worst_dt = dt if abs(dt) > abs(worst_dt) else worst_dt
+    return MomentAgreement(bag, model, int(np.count_nonzero(ok)), r, bias, bias - 1.96 * sd,
+                           bias + 1.96 * sd, worst_pct, worst_dt, float(np.max(ef)), top)
+
+
+def trial(bag: str | Path, params: GraphParams) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                                                           np.ndarray]:
+    """Time [s], the graph's L5/S1 moment, the reference and the device torso rate."""
+    bag = Path(bag)
+    inputs = read_topics(bag, (*T.REQUIRED_INPUTS, T.TRUTH_L5S1))
+    p = at_bag_rate(params, bag, check_inputs(bag, inputs))
+    sig = run(inputs, p)
+    ticks = sig['stamp_ns']
+    truth = in_stamp_order(inputs[T.TRUTH_L5S1.name])
+    i = held_index(truth['stamp_ns'], ticks)
+    ref = np.where(i >= 0, truth['l5s1_moment_nm'][np.maximum(i, 0)], np.nan)
+    joints = in_stamp_order(inputs[T.JOINT_STATES.name])
+    rate = joints['torso_velocity_rad_s'][np.maximum(held_index(joints['stamp_ns'], ticks), 0)]
+    return (ticks - ticks[0]) * 1e-9, sig['l5s1_moment_nm'], ref, rate
+
+
+def compare(bags: Sequence[str | Path], variants: dict) -> tuple[list[MomentAgreement], dict]:
+    """Every bag under each variant ``{label: f(bag path) -> GraphParams}``.
+
+    Returns the agreements and ``{bag: (t, {label: estimate}, reference)}``.
+    """
+    rows, series = [], {}
+    for bag in bags:
+        ests = {}
+        for label, params_for in variants.items():
+            t, e, ref, rate = trial(bag, params_for(Path(bag)))
+            try:
+                rows.append(agreement(Path(bag).name, label, t, e, ref, rate))
+            except ValueError as exc:
+                raise BagError(str(exc)) from exc
+            ests[label] = e
+        series[Path(bag).name] = (t, ests, ref)
+    return rows, series
+
+
+def models(params: GraphParams | None = None) -> dict:
+    """The two models on ``params`` (default: the defaults), the load as ``params`` says."""
+    params = params or GraphParams()
+    return {m: (lambda bag, m=m: params.updated('required_torque', {'model': m}))
+            for m in ('static', 'dynamic')}
+
+
+def table(rows: Sequence[MomentAgreement]) -> list[str]:
+    """Markdown: one line per bag, the models side by side."""
+    models = list(dict.fromkeys(r.model for r in rows))
+    head = ['trial'] + [f'{m}: {c}' for m in models
+                        for c in ('r', 'bias', '95 % LoA', 'peak', 't peak', 'ok')]
+    lines = ['| ' + ' | '.join(head) + ' |', '|' + ' --- |' * len(head)]
+    by_bag: dict[str, dict[str, MomentAgreement]] = {}
+    for r in rows:
+        by_bag.setdefault(r.bag, {})[r.model] = r
+    for bag, per in by_bag.items():
+        cells = [bag]
+        for m in models:
+            a = per[m]
+            cells += [f'{a.r:.3f}', f'{a.bias_nm:+.1f}',
+                      f'{a.loa_low_nm:+.0f} to {a.loa_high_nm:+.0f}',
+                      f'{a.peak_error_percent:+.1f} %', f'{a.peak_time_error_s:+.3f} s',
+                      'yes' if a.meets_targets() else '**no**']
+        lines.append('| ' + ' | '.join(cells) + ' |')
+    return lines
+
+
+def figure(path: Path, name: str, t_s, ests: dict, ref) -> Path:
+    """The reference and each model's estimate over one trial."""
+    from ergoskel_runtime.report import pyplot
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(9, 3.5), constrained_layout=True)
+    ax.plot(t_s, ref, 'k', lw=1.5, label='reference (inverse dynamics)')
+    for model, e in ests.items():
+        ax.plot(t_s, e, lw=1, label=f'{model} model')
+    ax.set(xlabel='time [s]', ylabel='L5/S1 moment [N.m]', title=f'L5/S1 moment, {name}')
+    ax.legend(loc='upper right', fontsize=8)
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
+
+
+def worst(rows: Sequence[MomentAgreement], model: str) -> dict[str, float]:
+    """The worst of each statistic over the trials of ``model``."""
+    rs = [r for r in rows if r.model == model]
+    return {'r': min(r.r for r in rs), 'bias_nm': max((r.bias_nm for r in rs), key=abs),
+            'loa_nm': max(max(-r.loa_low_nm, r.loa_high_nm) for r in rs),
+            'peak_percent': max((r.peak_error_percent for r in rs), key=abs),
+            'peak_time_s': max((r.peak_time_error_s for r in rs), key=abs),
+            'trials': len(rs), 'meeting_targets': sum(r.meets_targets() for r in rs)}
+
+
+HELD_OUT_LOADS_KG = (0.0, 5.0, 10.0, 15.0, 20.0)
+
+
+def held_out_specs(seed0: int = 1000):
+    """The held-out generated lifts: every posture with every load, seeds the library and
+    the HD fit never used (docs/dynamics.md); the box rests on the floor before each lift."""
+    from ergoskel_trials.synth import LIFTS, LiftSpec
+
+    return {f'{post}_{load:g}kg': LiftSpec(posture=post, load_kg=load, seed=seed0 + k)
+            for k, (post, load) in enumerate((p, w) for p in LIFTS for w in HELD_OUT_LOADS_KG)}
+
+
+def write_held_out(folder: str | Path) -> list[Path]:
+    """Write :func:`held_out_specs` as bags into ``folder``; returns their paths."""
+    from ergoskel_trials.synth import write_trial
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    out = []
+    for name, spec in held_out_specs().items():
+        if not (folder / name).exists():
+            write_trial(folder / name, spec)
+        out.append(folder / name)
+    return out

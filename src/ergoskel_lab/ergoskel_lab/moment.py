@@ -29,8 +29,8 @@ import numpy as np
 from ergoskel_runtime import topics as T
 from ergoskel_runtime.align import held_index, in_stamp_order
 from ergoskel_runtime.bagio import BagError, read_topics
-from ergoskel_runtime.graph import GraphParams, run
-from ergoskel_runtime.replay import at_bag_rate, check_inputs
+from ergoskel_runtime.graph import GraphParams, body_moment, estimate
+from ergoskel_runtime.replay import check_inputs
 
 MOVING_RAD_S = 0.05
 PAD_S = 0.15
@@ -100,17 +100,29 @@ def agreement(bag: str, model: str, t_s, estimate, reference, torso_rate) -> Mom
 
 def trial(bag: str | Path, params: GraphParams) -> tuple[np.ndarray, np.ndarray, np.ndarray,
                                                            np.ndarray]:
-    """Time [s], the graph's L5/S1 moment, the reference and the device torso rate."""
+    """Time [s], the graph's L5/S1 moment, the reference and the device torso rate.
+
+    The graph's estimation stages (:func:`graph.estimate`, :func:`graph.body_moment`)
+    on the insole clock, the joints held as the graph holds them; the closed loop
+    does not change the estimate, and is not run.
+    """
     bag = Path(bag)
     inputs = read_topics(bag, (*T.REQUIRED_INPUTS, T.TRUTH_L5S1))
-    p = at_bag_rate(params, bag, check_inputs(bag, inputs))
-    sig = run(inputs, p)
-    ticks = sig['stamp_ns']
+    check_inputs(bag, inputs)
+    volts = in_stamp_order(inputs[T.INSOLE_VOLTAGE.name])
+    joints = in_stamp_order(inputs[T.JOINT_STATES.name])
+    ji = held_index(joints['stamp_ns'], volts['stamp_ns'])
+    keep = ji >= 0
+    ticks, ji = volts['stamp_ns'][keep], ji[keep]
+    voltage = np.column_stack([volts[f'voltage{i}'][keep] for i in range(T.SENSOR_COUNT)])
+    theta = joints['torso_flexion_rad'][ji]
+    sig = estimate(voltage, theta, joints['hip_flexion_rad'][ji], params)
+    rate = joints['torso_velocity_rad_s'][ji]
+    sig.update(body_moment(sig, ticks, np.ones(ticks.size, dtype=bool), theta, rate,
+                           joints['hip_velocity_rad_s'][ji], [(0, params)]))
     truth = in_stamp_order(inputs[T.TRUTH_L5S1.name])
     i = held_index(truth['stamp_ns'], ticks)
     ref = np.where(i >= 0, truth['l5s1_moment_nm'][np.maximum(i, 0)], np.nan)
-    joints = in_stamp_order(inputs[T.JOINT_STATES.name])
-    rate = joints['torso_velocity_rad_s'][np.maximum(held_index(joints['stamp_ns'], ticks), 0)]
     return (ticks - ticks[0]) * 1e-9, sig['l5s1_moment_nm'], ref, rate
 
 

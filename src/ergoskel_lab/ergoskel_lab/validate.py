@@ -10,7 +10,9 @@ torso angle is set against what the lab measured at the same instants:
   edge, the insole's origin), m;
 * hd: Eq. 9 from insole force, insole COP and the device's torso angle
   against Eq. 6 from the RFIN marker and the pelvis (mean of RASI, RPSI), m,
-  only where the device's torso flexion exceeds 5° (the lift, as in the seed).
+  only where the device's torso flexion exceeds 5° (the lift, as in the seed);
+* moment, for bags that carry a reference L5/S1 moment: the graph's moment
+  under the static and the dynamic model against it (:mod:`.moment`).
 
 The insole is the clock, as in the graph: every other topic is sampled at
 the insole stamps by zero-order hold (its latest message at or before the
@@ -45,6 +47,8 @@ from ergoskel_runtime.align import held_index, in_stamp_order
 from ergoskel_runtime.bagio import BagError, atomic_dir, read_topics
 from ergoskel_runtime.graph import GraphParams
 from ergoskel_runtime.report import pyplot
+
+from . import moment
 
 HD_MIN_TORSO_FLEXION_RAD = math.radians(5.0)
 _HOLD_PERIODS = 2.0  # a held value older than this many of its topic's periods is missing
@@ -333,6 +337,31 @@ def _figures(out_dir: Path, first: tuple[str, np.ndarray, dict], pooled_pairs: d
     return out
 
 
+def _moment_section(out_dir: Path, bags: list[Path], params: GraphParams) -> str:
+    """The L5/S1 moment of both models against the bags' reference moment, where they
+    carry one (``/truth/l5s1_moment``, :mod:`ergoskel_lab.moment`)."""
+    with_ref = []
+    for b in bags:
+        try:
+            read_topics(b, (T.TRUTH_L5S1,))
+        except BagError:
+            continue
+        with_ref.append(b)
+    if not with_ref:
+        return ''
+    rows, series = moment.compare(with_ref, moment.models(params))
+    name = with_ref[0].name
+    fig = moment.figure(out_dir / 'moment_time_series.png', name, *series[name])
+    t = moment.TARGETS
+    return '\n'.join([
+        '', '## moment: the L5/S1 net moment, N.m', '',
+        f'2 tau_1 of each model against `{T.TRUTH_L5S1.name}` '
+        f'({len(with_ref)} of {len(bags)} bag(s) carry one). Targets: r >= {t["r"]}, '
+        f'|bias| <= {t["bias_nm"]:g}, 95 % LoA within ±{t["loa_nm"]:g}, peak within '
+        f'{t["peak_percent"]:g} %, time of peak within {t["peak_time_s"]:g} s, worst movement '
+        'of each trial.', '', *moment.table(rows), '', f'![moment]({fig.name})', ''])
+
+
 def validate(bags: Sequence[str | Path], out_dir: str | Path,
              params: GraphParams | None = None) -> list[Agreement]:
     """Compare insole and ground truth on ``bags``; write report.md and PNGs into ``out_dir``.
@@ -365,5 +394,6 @@ def validate(bags: Sequence[str | Path], out_dir: str | Path,
         b0, t0, p0 = trials[0]
         figs = _figures(tmp, (b0.name, t0, p0), pooled_pairs, pooled)
         text = _report(bags, [t.size for _, t, _ in trials], pooled, per_bag, figs)
+        text += _moment_section(tmp, bags, params)
         (tmp / 'report.md').write_text(text + '\n', encoding='utf-8')
     return [pooled[q.name] for q in QUANTITIES]

@@ -231,10 +231,11 @@ def test_every_linked_figure_exists(validated):
     out, _ = validated
     text = (out / 'report.md').read_text(encoding='utf-8')
     links = re.findall(r'!\[[^\]]*\]\(([^)]+)\)', text)
-    assert len(links) == 9
+    assert len(links) == 10  # force, cop, hd: 3 each; the L5/S1 moment: 1 (generated bags)
     for kind in ('time_series', 'bland_altman', 'scatter'):
         for q in ('force', 'cop', 'hd'):
             assert f'{q}_{kind}.png' in links
+    assert 'moment_time_series.png' in links
     for name in links:
         assert (out / name).read_bytes()[:8] == b'\x89PNG\r\n\x1a\n'
     assert sorted(p.name for p in out.iterdir()) == sorted([*links, 'report.md'])

@@ -1,0 +1,43 @@
+"""The L5/S1 moment statistics by hand, and one held-out generated lift against its truth."""
+
+import numpy as np
+import pytest
+
+from ergoskel_lab import moment
+from ergoskel_runtime.graph import GraphParams
+from ergoskel_trials.synth import LiftSpec, write_trial
+
+
+def test_statistics_by_hand():
+    t = np.arange(0.0, 4.0, 0.01)
+    rate = np.where((t > 1.0) & (t < 2.0), 1.0, 0.0)  # one movement, 1-2 s
+    ref = 100.0 * np.exp(-((t - 1.5) / 0.2) ** 2)
+    est = 1.1 * 100.0 * np.exp(-((t - 1.6) / 0.2) ** 2) + 2.0
+    a = moment.agreement('x', 'm', t, est, ref, rate)
+    d = est - ref
+    assert a.bias_nm == pytest.approx(np.mean(d))
+    assert a.loa_high_nm - a.loa_low_nm == pytest.approx(2 * 1.96 * np.std(d, ddof=1))
+    assert a.peak_error_percent == pytest.approx(12.0, abs=1e-6)  # (112 - 100) / 100
+    assert a.peak_time_error_s == pytest.approx(0.1, abs=1e-9)
+    assert not a.meets_targets()  # peak 12 % > 10 %
+    assert moment.movements(t, rate) == [(86, 215)]
+
+
+@pytest.fixture(scope='module')
+def lift(tmp_path_factory):
+    bag = tmp_path_factory.mktemp('lift') / 'stoop_15kg'
+    write_trial(bag, LiftSpec(posture='stoop', load_kg=15.0, seed=77))  # no fit saw this seed
+    return bag
+
+
+def test_dynamic_model_meets_the_targets_and_the_seeds_static_does_not(lift):
+    p = GraphParams()
+    seed = p.updated('required_torque', {'model': 'static', 'load_mode': 'fixed',
+                                         'load_mass_kg': 15.0})
+    rows, _ = moment.compare([lift], {'static': lambda b: seed, 'dynamic': lambda b: p})
+    static, dynamic = rows
+    assert dynamic.meets_targets(), dynamic
+    assert dynamic.r > 0.98 and abs(dynamic.bias_nm) < 3.0
+    # the seed's formula: the box counted on the floor, the peak at the deepest bend
+    assert abs(static.peak_time_error_s) > 0.2 and static.bias_nm > 8.0
+    assert not static.meets_targets()

@@ -6,9 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from ergoskel_estimation.required_torque import SEED_MODEL
 from ergoskel_runtime.bagio import BagError
-from ergoskel_runtime.graph import GraphParams
 from ergoskel_lab.experiments import ASSISTS, experiments
 
 BAGS = Path(__file__).resolve().parents[3] / 'bags'
@@ -17,16 +15,16 @@ BAGS = Path(__file__).resolve().parents[3] / 'bags'
 @pytest.fixture(scope='module')
 def ran(tmp_path_factory):
     out = tmp_path_factory.mktemp('exp') / 'out'
-    seed = GraphParams().updated('required_torque', SEED_MODEL)  # the seed's figures
-    return out, experiments([BAGS / 'stoop_10kg', BAGS / 'squat_15kg'], out, seed)
+    return out, experiments([BAGS / 'stoop_10kg', BAGS / 'squat_15kg'], out)
 
 
 def test_one_row_per_bag_and_assist_with_the_command_scaling_with_assist(ran):
     _, rows = ran
-    assert [(r.bag, r.assist_percent) for r in rows] == [
-        (b, a) for b in ('stoop_10kg', 'squat_15kg') for a in ASSISTS]
-    for bag in ('stoop_10kg', 'squat_15kg'):
-        by = {r.assist_percent: r for r in rows if r.bag == bag}
+    assert [(r.model, r.bag, r.assist_percent) for r in rows] == [
+        (m, b, a) for m in ('static', 'dynamic') for b in ('stoop_10kg', 'squat_15kg')
+        for a in ASSISTS]
+    for model, bag in ((m, b) for m in ('static', 'dynamic') for b in ('stoop_10kg', 'squat_15kg')):
+        by = {r.assist_percent: r for r in rows if r.bag == bag and r.model == model}
         full = by[100.0]
         for a, r in by.items():
             # tau* = assist * w(theta) * (tau_1 - tau_2): the setpoint scales exactly.
@@ -36,19 +34,27 @@ def test_one_row_per_bag_and_assist_with_the_command_scaling_with_assist(ran):
             assert r.trips == 0
         reductions = [by[a].peak_bcf_reduction_percent for a in ASSISTS]
         assert reductions == sorted(reductions) and reductions[0] > 0.0   # the spring alone
-    assert max(r.tracking_rmse_nm for r in rows) < 0.2
+    # the seed's loop tracks its static command; the dynamic one peaks higher (the lift's
+    # accelerations) and at 100 % assist on the stoop meets the drive's current limit
+    assert max(r.tracking_rmse_nm for r in rows if r.model == 'static') < 0.2
+    assert max(r.tracking_rmse_nm for r in rows if r.model == 'dynamic'
+               and r.assist_percent <= 50.0) < 0.2
+    static, dynamic = ({r.bag: r.peak_required_torque_nm for r in rows if r.model == m
+                        and r.assist_percent == 100.0} for m in ('static', 'dynamic'))
+    assert dynamic['stoop_10kg'] > 1.15 * static['stoop_10kg']
 
 
 def test_report_json_and_figures_carry_the_same_numbers(ran):
     out, rows = ran
     md = (out / 'experiments.md').read_text()
     for r in rows:
-        assert (f'| {r.bag} | {r.assist_percent:.0f} | {r.peak_required_torque_nm:.1f} | '
+        assert (f'| {r.bag} | {r.model} | {r.assist_percent:.0f} | '
+                f'{r.peak_required_torque_nm:.1f} | '
                 f'{r.peak_command_torque_nm:.1f} |') in md
     assert json.loads((out / 'experiments.json').read_text())[3]['peak_current_a'] == \
         rows[3].peak_current_a
     linked = re.findall(r'!\[[^]]*\]\(([^)]+)\)', md)
-    assert len(linked) == 2 + 4 and all((out / p).is_file() for p in linked)
+    assert len(linked) == 2 * (2 + 4) and all((out / p).is_file() for p in linked)
 
 
 def test_a_missing_bag_leaves_no_output(tmp_path):

@@ -9,6 +9,9 @@ trial's first insole sample); TARGET is ``insole`` (/insole/right/voltage) or
 ``nan:insole@2.0+0.01``            every reading NaN for 10 ms
 ``spike:joints@2.0+0.005``         readings far outside any plausible value, alternating sign
 ``saturate:insole@2.0+0.2``        every sensor at the amplifier's full scale
+``press:insole@2.0+0.05``           every sensor reads PRESS times its voltage, below full
+                                   scale: a stamp on the floor (short) or a heavy step
+                                   (long), read as a load in the hands
 ``freeze:insole@2.0+0.5``          readings stuck at their value at 2.0 s, stamps still fresh
 ``jump:joints@2.0+-0.5``           stamps from 2.0 s on shifted by -0.5 s (a clock jump)
 ``reorder:insole@2.0+0.05``        neighbouring messages swapped for 50 ms
@@ -34,8 +37,9 @@ from . import topics as T
 from .graph import GraphParams, Scheduled
 
 TARGETS = {'insole': T.INSOLE_VOLTAGE.name, 'joints': T.JOINT_STATES.name}
-SIGNAL_KINDS = ('dropout', 'nan', 'spike', 'saturate', 'freeze', 'jump', 'reorder')
+SIGNAL_KINDS = ('dropout', 'nan', 'spike', 'saturate', 'press', 'freeze', 'jump', 'reorder')
 SPIKE = {'insole': 50.0, 'joints': 50.0}  # V and rad, rad/s: far outside any range
+PRESS = 1.4  # voltage factor of a press: some 40 kg more on the foot, no sensor saturated
 
 _SIGNAL = re.compile(r'^(?P<kind>[a-z]+):(?P<target>[a-z]+)@(?P<start>[-+0-9.eE]+)'
                      r'\+(?P<span>[-+0-9.eE]+)$')
@@ -71,8 +75,8 @@ class FaultSpec:
                                      f'{", ".join(SIGNAL_KINDS)}, param, estop, rearm')
                 if target not in TARGETS:
                     raise FaultError(f'unknown target {target!r}; known: {", ".join(TARGETS)}')
-                if kind == 'saturate' and target != 'insole':
-                    raise FaultError('only the insole saturates')
+                if kind in ('saturate', 'press') and target != 'insole':
+                    raise FaultError(f'only the insole can {kind}')
                 span = float(m['span'])
                 if kind != 'jump' and span <= 0.0:
                     raise FaultError('the duration after "+" must be positive')
@@ -121,6 +125,8 @@ def _apply(cols: dict, spec: FaultSpec, t0_ns: int, params: GraphParams) -> dict
             v[win] = v[win] + sign[win] * SPIKE[spec.target]
         elif spec.kind == 'saturate':
             v[win] = params.insole.full_scale_voltage_v
+        elif spec.kind == 'press':
+            v[win] = np.minimum(v[win] * PRESS, 0.98 * params.insole.full_scale_voltage_v)
         elif spec.kind == 'freeze':
             first = np.argmax(win) if win.any() else None
             if first is not None:

@@ -43,6 +43,8 @@ SIGNAL_FAULTS = [
     'nan:insole@{t}+0.01', 'nan:joints@{t}+0.01',
     'spike:insole@{t}+0.005', 'spike:joints@{t}+0.005',
     'saturate:insole@{t}+0.2',
+    # misread loads: a stamp on the floor, a heavy step while bent over the box, a spike
+    'press:insole@{t}+0.05', 'press:insole@{t0}+0.6', 'spike:insole@{t0}+0.005',
     'freeze:insole@{t}+0.5', 'freeze:joints@{t}+0.5',
     'jump:insole@{t}+0.5', 'jump:insole@{t}+-0.5', 'jump:joints@{t}+0.5', 'jump:joints@{t}+-0.5',
     'reorder:insole@{t}+0.05', 'reorder:joints@{t}+0.05',
@@ -61,8 +63,11 @@ COMBINED = [
 
 def detection_delay_s(spec: FaultSpec, params: GraphParams) -> float | None:
     """Longest time from the fault's start to a trip, or None for faults not detected."""
-    if spec.kind in ('param', 'rearm') or (spec.kind == 'freeze' and spec.target == 'joints'):
-        return None  # a frozen encoder reads like a still joint; see docs/safety.md
+    if spec.kind in ('param', 'rearm', 'press') or (spec.kind == 'freeze'
+                                                    and spec.target == 'joints'):
+        # a frozen encoder reads like a still joint, a press like a heavier load: the
+        # limits must hold through them, nothing trips; see docs/safety.md
+        return None
     if spec.kind == 'dropout' or (spec.kind == 'jump' and spec.span_s > 0):
         return params.safety.stale_timeout_s
     if spec.kind == 'freeze':

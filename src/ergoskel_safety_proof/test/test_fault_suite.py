@@ -30,7 +30,7 @@ def test_every_fault_on_every_trial_breaks_no_guarantee(capsys):
     results = sweep(BAGS)
     with capsys.disabled():
         print('\n' + format_table(results))
-    assert len(BAGS) == 3 and len(results) == 26 * len(BAGS)
+    assert len(BAGS) == 3 and len(results) == 29 * len(BAGS)
     assert [r for r in results if r.violations] == []
 
 
@@ -76,3 +76,15 @@ def test_a_dropout_mid_lift_stops_the_motor_and_says_why(clean):
     i = sig['safe_current_a']
     assert i[np.searchsorted(t, 2.3195)] > 5.0                    # mid-lift, near its peak
     assert np.all(i[(t >= 2.320 + 0.1 + 0.002) & (t < 2.6)] == 0.0)
+
+
+def test_a_heavy_step_over_the_box_is_a_capped_load_inside_the_limits(clean):
+    # Bent over the box (the grasp is 2.0-2.4 s), a press of some 40 kg on the foot: the
+    # estimator takes it for a load, up to max_load_kg; the supervisor's limits still hold.
+    sig, specs, params = faulted_run(clean, ['press:insole@2.05+0.3'])
+    honest, _, _ = faulted_run(clean, [])
+    assert np.max(honest['load_kg']) < 13.0                        # the 10 kg box
+    assert np.max(sig['load_kg']) == pytest.approx(params.required_torque.max_load_kg)
+    assert violations(sig, clean, specs, params) == []
+    lim = params.safety.current_limit_a
+    assert np.max(np.abs(sig['safe_current_a'])) <= lim

@@ -7,7 +7,7 @@ import pytest
 rclpy = pytest.importorskip(
     'rclpy', reason='rclpy (ROS 2 Jazzy) is not installed here: node tests need the real rclpy')
 
-from geometry_msgs.msg import PointStamped, WrenchStamped  # noqa: E402
+from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
@@ -16,6 +16,7 @@ from ergoskel_common.ros_io import joint_state, point, stamp_ns, wrench  # noqa:
 from ergoskel_common.ros_testing import Probe  # noqa: E402
 from ergoskel_estimation import required_torque as rt  # noqa: E402
 from ergoskel_estimation.bcf import bcf_n  # noqa: E402
+from ergoskel_estimation.dynamics import BodyMoment  # noqa: E402
 from ergoskel_estimation.hd import HdParams, hd_m  # noqa: E402
 from ergoskel_estimation.hd_node import HdNode  # noqa: E402
 from ergoskel_estimation.required_torque_node import RequiredTorqueNode  # noqa: E402
@@ -55,32 +56,49 @@ def test_required_torque_node(ros):
     node = RequiredTorqueNode()
     outs = {t: WrenchStamped for t in (C.REQUIRED_TORQUE, C.SPRING_TORQUE, C.TORQUE_COMMAND,
                                        C.BCF, C.BCF_ASSISTED)}
+    outs[C.LOAD] = Vector3Stamped
     probe = Probe(node, outs, {C.HD: PointStamped, C.JOINT_STATES: JointState,
-                               C.MOTOR_JOINT: JointState})
+                               C.MOTOR_JOINT: JointState, C.INSOLE_LOAD: WrenchStamped})
     try:
-        p = rt.TorqueParams()
-        hip, torso, hd = 1.1, math.radians(60), 0.35
+        p = rt.TorqueParams()  # the dynamic model, the load from the insole
+        hip, torso, hd, force = 1.1, math.radians(60), 0.35, 420.0
         probe.publish(C.JOINT_STATES, joints(5, hip, torso))
         probe.publish(C.HD, point(5, C.L5S1_FRAME, y=hd))
+        probe.publish(C.INSOLE_LOAD, wrench(5, C.INSOLE_FRAME, force_z=force))  # completes 5
         cmd = probe.wait_for(C.TORQUE_COMMAND, 1)[0]
-        body = rt.body_torque_nm(torso, hd, p)
+        est = BodyMoment().step(5, force, torso, 0.0, 0.0, hd, p)  # the same, stepped here
+        body = est.body_torque_nm
         spring = rt.spring_torque_nm(hip, p)
+        assert body > 0.0
         assert probe.wait_for(C.REQUIRED_TORQUE, 1)[0].wrench.torque.x == body
         assert probe.wait_for(C.SPRING_TORQUE, 1)[0].wrench.torque.x == spring
         assert cmd.wrench.torque.x == rt.command_torque_nm(body, spring, torso, p)
-        args = (torso, hd, p.body_mass_kg, p.height_m, p.load_mass_kg)
+        load = probe.wait_for(C.LOAD, 1)[0].vector
+        assert (load.x, load.y) == (0.0, 0.0)  # no standing weight yet: no load, no_load
+        args = (torso, hd, p.body_mass_kg, p.height_m, 0.0)
         assert probe.wait_for(C.BCF, 1)[0].wrench.force.z == bcf_n(*args)
         probe.publish(C.MOTOR_JOINT, joint_state(5, C.HIP_FRAME, ('right_hip',), [hip], [0.0],
                                                  [40.0]))
         relieved = probe.wait_for(C.BCF_ASSISTED, 1)[0].wrench.force.z
         assert relieved == bcf_n(*args, 2.0 * (spring + 40.0))
 
+        # The seed's model from the next sample on: tau_1 by Eq. 2 with the fixed load.
+        assert node.set_parameters([Parameter('model', value='static'),
+                                    Parameter('load_mode', value='fixed')])[0].successful
+        probe.publish(C.HD, point(6, C.L5S1_FRAME, y=hd))
+        probe.publish(C.INSOLE_LOAD, wrench(6, C.INSOLE_FRAME, force_z=force))
+        probe.publish(C.JOINT_STATES, joints(6, hip, torso))
+        seed = probe.wait_for(C.REQUIRED_TORQUE, 2)[1].wrench.torque.x
+        assert seed == pytest.approx(float(rt.body_torque_nm(torso, hd, p)), rel=1e-12)
         # 50 % assist from the next sample on; an inconsistent engagement is refused.
         assert node.set_parameters([Parameter('assist_percent', value=50.0)])[0].successful
-        probe.publish(C.HD, point(6, C.L5S1_FRAME, y=hd))
-        probe.publish(C.JOINT_STATES, joints(6, hip, torso))
-        half = probe.wait_for(C.TORQUE_COMMAND, 2)[1].wrench.torque.x
-        assert half == pytest.approx(0.5 * cmd.wrench.torque.x)
+        probe.publish(C.HD, point(7, C.L5S1_FRAME, y=hd))
+        probe.publish(C.INSOLE_LOAD, wrench(7, C.INSOLE_FRAME, force_z=force))
+        probe.publish(C.JOINT_STATES, joints(7, hip, torso))
+        full, half = (m.wrench.torque.x for m in probe.wait_for(C.TORQUE_COMMAND, 3)[1:])
+        assert half == pytest.approx(0.5 * full)
+        res = node.set_parameters([Parameter('model', value='quasi')])
+        assert not res[0].successful and 'model must be one of static, dynamic' in res[0].reason
         res = node.set_parameters([Parameter('engage_full_rad', value=0.05)])
         assert not res[0].successful and 'must exceed engage_start_rad' in res[0].reason
         assert node.get_parameter('engage_full_rad').value == p.engage_full_rad

@@ -223,3 +223,32 @@ def write_held_out(folder: str | Path) -> list[Path]:
             write_trial(folder / name, spec)
         out.append(folder / name)
     return out
+
+
+def held_out_table(folder: str | Path, params: GraphParams | None = None) -> str:
+    """The held-out lifts written into ``folder`` (kept if there), the seed's static
+    tau_1 with W the box's true mass against the dynamic model with the load from the
+    insole: the table of docs/dynamics.md, and the worst of each model."""
+    params = params or GraphParams()
+    specs = held_out_specs()
+    seed = {'model': 'static', 'load_mode': 'fixed'}
+    variants = {
+        'static': lambda bag: params.updated(
+            'required_torque', {**seed, 'load_mass_kg': specs[bag.name].load_kg}),
+        'dynamic': lambda bag: params.updated('required_torque',
+                                                              {'model': 'dynamic'})}
+    rows, _ = compare(write_held_out(folder), variants)
+    lines = table(rows) + ['']
+    for label in variants:
+        w = worst(rows, label)
+        lines.append(f'* {label}: {w["meeting_targets"]} of {w["trials"]} trials meet every '
+                     f'target; worst r {w["r"]:.3f}, bias {w["bias_nm"]:+.1f} N.m, LoA '
+                     f'±{w["loa_nm"]:.0f} N.m, peak {w["peak_percent"]:+.1f} %, time of peak '
+                     f'{w["peak_time_s"]:+.3f} s')
+    return '\n'.join(lines)
+
+
+if __name__ == '__main__':  # python -m ergoskel_lab.moment FOLDER: the docs' table
+    import sys
+
+    print(held_out_table(sys.argv[1]))

@@ -66,18 +66,16 @@ def l5s1_moment_nm(theta, theta_dot, theta_ddot, hd_m, load_kg, hip_acc_z, p: rt
     ah = np.asarray(hip_acc_z, dtype=float)
     g = _geometry(p)
     s, c = np.sin(th), np.cos(th)
-    # L5/S1 on the pelvis, from the hip: position and acceleration (hip not moving sideways).
-    rho = p.pelvis_rotation_ratio
-    ph, pw, pwd = rho * th, rho * w, rho * wd
+    # L5/S1 on the pelvis, from the hip. Its acceleration is not needed: with the bodies'
+    # absolute accelerations, the moment about a moving point needs only where it is.
+    ph = p.pelvis_rotation_ratio * th
     sp, cp = np.sin(ph), np.cos(ph)
     py, pz = g['qy'] * cp + g['qz'] * sp, -g['qy'] * sp + g['qz'] * cp
-    dpy, dpz = -g['qy'] * sp + g['qz'] * cp, -g['qy'] * cp - g['qz'] * sp
-    pay, paz = pwd * dpy - pw * pw * py, pwd * dpz - pw * pw * pz + ah
 
     def point(r):  # position and acceleration of the point r up the trunk from the hip
         return (r * s, r * c, r * (wd * c - w * w * s), r * (-wd * s - w * w * c) + ah)
 
-    def moment(m, y, z, ay, az):  # about the moving L5/S1, absolute accelerations
+    def moment(m, y, z, ay, az):
         return m * ((y - py) * (az + G) - (z - pz) * ay)
 
     ty, tz, tay, taz = point(g['rc'])
@@ -85,7 +83,6 @@ def l5s1_moment_nm(theta, theta_dot, theta_ddot, hd_m, load_kg, hip_acc_z, p: rt
     k = g['arm'] * p.arm_com_fraction
     hand_y = py + hd
     arm_y = (1.0 - p.arm_com_fraction) * sy + p.arm_com_fraction * hand_y
-    del pay, paz  # the moment is about L5/S1 however it moves: its acceleration drops out
     return (moment(g['m_t'], ty, tz, tay, taz) + moment(g['m_a'], arm_y, sz - k, say, saz)
             + moment(m_l, hand_y, sz - g['arm'], say, saz) - g['inertia'] * wd)
 
@@ -96,7 +93,8 @@ def hip_acceleration(theta, theta_dot, theta_ddot, rise_n, load_kg, p: rt.Torque
     w, wd = np.asarray(theta_dot, dtype=float), np.asarray(theta_ddot, dtype=float)
     g = _geometry(p)
     m_l = np.asarray(load_kg, dtype=float)
-    rel = -(wd * np.sin(th) + w * w * np.cos(th)) * (g['m_t'] * g['rc'] + (g['m_a'] + m_l) * g['rs'])
+    rel = -(wd * np.sin(th) + w * w * np.cos(th)) * (g['m_t'] * g['rc']
+                                                     + (g['m_a'] + m_l) * g['rs'])
     moving = g['m_t'] + g['m_a'] + m_l + p.legs_moving_fraction * p.body_mass_kg
     return (np.asarray(rise_n, dtype=float) - m_l * G - rel) / moving
 
@@ -126,8 +124,9 @@ class BodyMoment:
         ok = all(map(math.isfinite, (foot_force_n, theta, theta_dot, hip_rate, hd_m)))
         if not ok or (self._last is not None and stamp_ns <= self._last[0]):
             # A sample that cannot be used changes no state: tau_1 NaN, so the command is 0.
-            return Sample(math.nan, self.load.mass_kg, int(self.load.state), math.nan, math.nan)
-        if self._last is None:
+            return Sample(math.nan, self.load.slewed_kg, int(self.load.state), math.nan,
+                          math.nan)
+        if self._last is None:  # the first sample: the filters start settled on it
             dt, wd_raw = 0.0, 0.0
         else:
             dt = (stamp_ns - self._last[0]) * 1e-9

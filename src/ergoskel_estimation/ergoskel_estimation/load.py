@@ -18,9 +18,10 @@ a state machine, stepped once per insole sample:
   and ``e`` above ``load_on_kg``: the hands are taking a load -> ``LIFTING``.
 * ``LIFTING`` (1): the load may still rest on the floor; the mass is what the
   hands carry, ``e`` (0 to ``max_load_kg``), followed while still. When the
-  body starts to move (a rate or the acceleration over its limit) it has lifted off -> ``HOLDING`` with the last still
-  mass, or back to ``NO_LOAD`` if that is below ``load_on_kg``; ``e`` falling
-  below ``load_off_kg`` while still -> ``NO_LOAD``.
+  body starts to move (a rate or the acceleration over its limit) it has
+  lifted off -> ``HOLDING`` with the last still mass, or back to ``NO_LOAD``
+  if that is below ``load_on_kg``; ``e`` falling below ``load_off_kg`` while
+  still -> ``NO_LOAD``.
 * ``HOLDING`` (2): the mass is held while moving and followed while still
   (a set-down shows as ``e`` falling); ``e`` below ``load_off_kg`` while
   still -> ``NO_LOAD``.

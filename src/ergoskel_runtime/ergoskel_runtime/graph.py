@@ -226,9 +226,10 @@ def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
     sig.update(body_moment(sig, ticks, real, theta, theta_dot, alpha_dot, segments))
     command = np.empty(n)
     for (k0, p), (k1, _) in zip(segments, segments[1:] + [(n, None)]):
-        command[k0:k1] = rt.command_torque_nm(sig['body_torque_nm'][k0:k1],
-                                              sig['spring_torque_nm'][k0:k1], theta[k0:k1],
-                                              p.required_torque)
+        with np.errstate(invalid='ignore', over='ignore'):  # NaN in, zero command
+            command[k0:k1] = rt.command_torque_nm(sig['body_torque_nm'][k0:k1],
+                                                  sig['spring_torque_nm'][k0:k1], theta[k0:k1],
+                                                  p.required_torque)
     sig['command_torque_nm'] = command
     forces = sig['force_n']
 

@@ -54,22 +54,29 @@ def _geometry(p: rt.TorqueParams):
         qy=p.l5s1_ahead_of_hip_fraction * ht, qz=p.l5s1_above_hip_fraction * ht)
 
 
+def _sin_cos(x):
+    # The node and the replay step one sample at a time: math on floats is 10 times faster.
+    if isinstance(x, float):
+        return math.sin(x), math.cos(x)
+    return np.sin(x), np.cos(x)
+
+
+def _values(*xs):
+    return tuple(x if isinstance(x, float) else np.asarray(x, dtype=float) for x in xs)
+
+
 def l5s1_moment_nm(theta, theta_dot, theta_ddot, hd_m, load_kg, hip_acc_z, p: rt.TorqueParams):
     """Net L5/S1 moment [N.m] (extension positive, both sides) of trunk, arms and load.
 
     Radians, rad/s, rad/s^2, m, kg, and the hip joint's vertical acceleration
-    m/s^2; arrays broadcast, NaN in gives NaN out.
+    m/s^2; floats or arrays (which broadcast); NaN in gives NaN out.
     """
-    th = np.asarray(theta, dtype=float)
-    w, wd = np.asarray(theta_dot, dtype=float), np.asarray(theta_ddot, dtype=float)
-    hd, m_l = np.asarray(hd_m, dtype=float), np.asarray(load_kg, dtype=float)
-    ah = np.asarray(hip_acc_z, dtype=float)
+    th, w, wd, hd, m_l, ah = _values(theta, theta_dot, theta_ddot, hd_m, load_kg, hip_acc_z)
     g = _geometry(p)
-    s, c = np.sin(th), np.cos(th)
+    s, c = _sin_cos(th)
     # L5/S1 on the pelvis, from the hip. Its acceleration is not needed: with the bodies'
     # absolute accelerations, the moment about a moving point needs only where it is.
-    ph = p.pelvis_rotation_ratio * th
-    sp, cp = np.sin(ph), np.cos(ph)
+    sp, cp = _sin_cos(p.pelvis_rotation_ratio * th)
     py, pz = g['qy'] * cp + g['qz'] * sp, -g['qy'] * sp + g['qz'] * cp
 
     def point(r):  # position and acceleration of the point r up the trunk from the hip
@@ -89,14 +96,12 @@ def l5s1_moment_nm(theta, theta_dot, theta_ddot, hd_m, load_kg, hip_acc_z, p: rt
 
 def hip_acceleration(theta, theta_dot, theta_ddot, rise_n, load_kg, p: rt.TorqueParams):
     """The hip joint's vertical acceleration a_h [m/s^2] from the sole-force rise 2F - W_0 [N]."""
-    th = np.asarray(theta, dtype=float)
-    w, wd = np.asarray(theta_dot, dtype=float), np.asarray(theta_ddot, dtype=float)
+    th, w, wd, rise, m_l = _values(theta, theta_dot, theta_ddot, rise_n, load_kg)
     g = _geometry(p)
-    m_l = np.asarray(load_kg, dtype=float)
-    rel = -(wd * np.sin(th) + w * w * np.cos(th)) * (g['m_t'] * g['rc']
-                                                     + (g['m_a'] + m_l) * g['rs'])
+    s, c = _sin_cos(th)
+    rel = -(wd * s + w * w * c) * (g['m_t'] * g['rc'] + (g['m_a'] + m_l) * g['rs'])
     moving = g['m_t'] + g['m_a'] + m_l + p.legs_moving_fraction * p.body_mass_kg
-    return (np.asarray(rise_n, dtype=float) - m_l * G - rel) / moving
+    return (rise - m_l * G - rel) / moving
 
 
 @dataclasses.dataclass
@@ -140,7 +145,7 @@ class BodyMoment:
             wd = self.accel.step(0.0, 1.0, p.rate_filter_s)
         w0 = self.load.standing_weight_n(p)
         if p.model == 'static':
-            m = float(rt.body_torque_nm(theta, hd_m, p, mass)) * 2.0
+            m = float(rt.body_torque_nm(theta, hd_m, p, mass)) * 2.0  # the seed's formula
             return Sample(max(0.5 * m, 0.0), mass, int(state), 0.0, m)
         if math.isfinite(w0) and math.isfinite(self.load.force_n):
             rise = self.load.force_n - w0

@@ -69,7 +69,8 @@ def _c3d2bag(args) -> int:
     report = convert(args.c3d, args.out, plate=args.plate, plate_csv_path=args.plate_csv,
                      plate_columns=args.plate_columns, plate_length_unit=args.plate_unit,
                      plate_feet=args.plate_feet, no_plate=args.no_plate, axes=args.axes,
-                     rate_hz=args.rate, params=params, **maps)
+                     rate_hz=args.rate, params=params, reference_csv=args.reference_moment,
+                     **maps)
     print(f'wrote {args.out}: {report["frames"]} marker frames at {report["point_rate_hz"]:g} Hz '
           f'-> {report["samples"]} samples at {report["rate_hz"]:g} Hz, '
           f'{report["messages_written"]} messages')
@@ -250,6 +251,8 @@ def parser() -> argparse.ArgumentParser:
                    help='controller rate the bag is resampled to, Hz (default 1000)')
     p.add_argument('--params', help='the graph\'s parameter YAML: its insole calibration makes '
                                     'the virtual insole')
+    p.add_argument('--reference-moment', metavar='CSV',
+                   help='the lab\'s L5/S1 moment (columns time_s, l5s1_moment_nm) for validate')
     p.set_defaults(func=_c3d2bag)
 
     p = command('library', 'regenerate the bundled trial library bit for bit',

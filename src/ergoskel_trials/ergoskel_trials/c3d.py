@@ -322,10 +322,40 @@ def _check_rate(path: Path, rate_hz: float, params) -> None:
                        ) from None
 
 
+REFERENCE_COLUMNS = ('time_s', 'l5s1_moment_nm')
+
+
+def reference_moment(path, t_s: np.ndarray) -> np.ndarray:
+    """A reference L5/S1 moment [N.m] from a CSV, at the times ``t_s``.
+
+    The CSV has a header row with the columns ``time_s`` (from the trial's start)
+    and ``l5s1_moment_nm`` (net moment, both sides, extension positive: the lab's
+    top-down or bottom-up inverse dynamics); other columns are ignored. Linear
+    interpolation; NaN outside the CSV's time span.
+    """
+    path = Path(path)
+    try:
+        table = np.genfromtxt(path, delimiter=',', names=True, dtype=float, encoding='utf-8')
+    except (OSError, ValueError) as exc:
+        raise C3dError(f'{path}: cannot read the reference moment ({exc})') from None
+    names = table.dtype.names or ()
+    missing = [c for c in REFERENCE_COLUMNS if c not in names]
+    if missing:
+        raise C3dError(f'{path}: reference moment CSV lacks the column(s) {", ".join(missing)} '
+                       f'(has: {", ".join(names) or "none"})')
+    t, m = np.atleast_1d(table['time_s']), np.atleast_1d(table['l5s1_moment_nm'])
+    ok = np.isfinite(t) & np.isfinite(m)
+    if np.count_nonzero(ok) < 2 or np.any(np.diff(t[ok]) <= 0):
+        raise C3dError(f'{path}: reference moment needs at least 2 rows with time_s '
+                       'increasing')
+    return np.interp(t_s, t[ok], m[ok], left=np.nan, right=np.nan)
+
+
 def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict | None = None,
             plate: int | None = None, plate_csv_path=None, plate_columns: str | None = None,
             plate_length_unit: str = 'm', plate_feet: str = 'auto', no_plate: bool = False,
-            axes: str | None = None, rate_hz: float = DEFAULT_RATE_HZ, params=None) -> dict:
+            axes: str | None = None, rate_hz: float = DEFAULT_RATE_HZ, params=None,
+            reference_csv=None) -> dict:
     """Write the C3D trial ``c3d_path`` as the lift bag ``out_bag``; returns the report.
 
     ``marker_map`` (contract marker -> C3D label) and ``analog_map`` (contract
@@ -335,17 +365,20 @@ def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict 
     ``axes`` ('x,z': the lab's anterior and up) overrides the found axes.
     ``params`` (GraphParams) is the graph the bag is for: its insole and COP
     calibration make the virtual insole, its rate limits check ``rate_hz``.
+    ``reference_csv`` (:func:`reference_moment`) adds the lab's L5/S1 moment as
+    ``/truth/l5s1_moment``, for ``ergoskel validate``.
     ``out_bag`` must not exist or be an empty folder.
     """
     with warnings.catch_warnings():  # NaN statistics of untracked markers: the checks say it
         warnings.simplefilter('ignore', RuntimeWarning)
         return _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path,
                         plate_columns, plate_length_unit, plate_feet, no_plate, axes, rate_hz,
-                        params)
+                        params, reference_csv)
 
 
 def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, plate_columns,
-             plate_length_unit, plate_feet, no_plate, axes, rate_hz, params) -> dict:
+             plate_length_unit, plate_feet, no_plate, axes, rate_hz, params,
+             reference_csv) -> dict:
     path, out = Path(c3d_path), Path(out_bag)
     marker_map = _merged(str(path), 'marker map', marker_map, DEFAULT_MARKER_MAP, T.MARKERS)
     analog_map = _merged(str(path), 'analog map', analog_map, DEFAULT_ANALOG_MAP,
@@ -518,6 +551,9 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
                          f'{vfacts["cop_held_samples"]} samples (held at the end sensor)')
     streams.append((T.INSOLE_VOLTAGE, {**volts, **xs}))
     streams.append((T.JOINT_STATES, joints))
+    if reference_csv is not None:
+        streams.append((T.TRUTH_L5S1, {'l5s1_moment_nm': reference_moment(reference_csv, t),
+                                       'hand_load_n': np.full(t.size, np.nan)}))
 
     absent = [m for m in T.MARKERS if m not in markers]
     if absent:

@@ -389,3 +389,21 @@ def test_marker_map_names_a_label_the_rules_miss(short, tmp_path):
     with pytest.raises(C3dError, match='RELB') as err:
         load_map(yml)
     assert str(err.value).startswith(str(yml))
+
+
+def test_a_reference_moment_csv_becomes_the_truth_topic(short, tmp_path):
+    src = write_c3d(tmp_path / 't.c3d', short)
+    csv = tmp_path / 'moment.csv'
+    csv.write_text('time_s,l5s1_moment_nm,other\n0.0,10.0,1\n0.5,60.0,2\n0.9,20.0,3\n')
+    convert(src, tmp_path / 'bag', reference_csv=csv)
+    ref = read_topics(tmp_path / 'bag', [T.TRUTH_L5S1])[T.TRUTH_L5S1.name]
+    t = (ref['stamp_ns'] - ref['stamp_ns'][0]) * 1e-9
+    m = ref['l5s1_moment_nm']
+    np.testing.assert_allclose(m[t <= 0.9], np.interp(t[t <= 0.9], [0.0, 0.5, 0.9],
+                                                      [10.0, 60.0, 20.0]), rtol=0, atol=1e-9)
+    assert np.all(np.isnan(m[t > 0.9 + 1e-9]))  # past the CSV's last row
+    bad = tmp_path / 'bad.csv'
+    bad.write_text('t,moment\n0,1\n1,2\n')
+    with pytest.raises(C3dError, match='bad.csv: reference moment CSV lacks the column'):
+        convert(src, tmp_path / 'bag2', reference_csv=bad)
+    assert not (tmp_path / 'bag2').exists()

@@ -11,12 +11,12 @@
   <exec_depend>ergoskel_sensing</exec_depend>
   <exec_depend>ergoskel_estimation</exec_depend>
   <exec_depend>ergoskel_runtime</exec_depend>
+  <exec_depend>ergoskel_trials</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
-  <test_depend>ergoskel_trials</test_depend>
   <test_depend>ergoskel_cli</test_depend>
 
   <export>

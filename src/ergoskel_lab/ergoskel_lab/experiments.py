@@ -160,7 +160,7 @@ def experiments(bags: Sequence[str | Path], out_dir: str | Path,
                                                   m)]
         (tmp / 'experiments.md').write_text(_report(rows, pngs))
         # Strict JSON: a NaN number becomes null with the reason beside it.
-        table = [strict_numbers(dataclasses.asdict(r), runs[r.bag][r.assist_percent])
+        table = [strict_numbers(dataclasses.asdict(r), runs[r.model][r.bag][r.assist_percent])
                  for r in rows]
         (tmp / 'experiments.json').write_text(json.dumps(table, indent=2, allow_nan=False) + '\n')
     return rows

@@ -7,11 +7,11 @@ rosbag2_bagfile_information:
   files:
   - duration:
       nanoseconds: 7799000000
-    message_count: 93600
+    message_count: 101400
     path: stoop_10kg.mcap
     starting_time:
       nanoseconds_since_epoch: 1767225600000000000
-  message_count: 93600
+  message_count: 101400
   relative_file_paths:
   - stoop_10kg.mcap
   ros_distro: rosbags
@@ -103,4 +103,11 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       type: sensor_msgs/msg/JointState
       type_description_hash: RIHS01_a13ee3a330e346c9d87b5aa18d24e11690752bd33a0350f11c5882bc9179260e
+  - message_count: 7800
+    topic_metadata:
+      name: /truth/l5s1_moment
+      offered_qos_profiles: []
+      serialization_format: cdr
+      type: geometry_msgs/msg/WrenchStamped
+      type_description_hash: RIHS01_8dc3deaf06b2ab281f9f9a742a8961c328ca7cec16e3fd6586d3a5c83fa78f77
   version: 9

@@ -77,7 +77,7 @@ def main() -> None:
     ap.add_argument('--repeat', type=int, default=3)
     ap.add_argument('--jobs', type=int, default=2)
     args = ap.parse_args()
-    exp_tasks = [(b, a, GraphParams()) for b in BAGS for a in ASSISTS]
+    exp_tasks = [(b, 'dynamic', a, GraphParams()) for b in BAGS for a in ASSISTS]
     work = Path(tempfile.mkdtemp())
 
     def experiment_runs(jobs):

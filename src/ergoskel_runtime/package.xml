@@ -17,6 +17,7 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
+  <!-- zstandard and lz4 (MCAP chunk compression) have no rosdep key: pip install zstandard lz4 -->
   <!-- distributed (dask.distributed, for sweep.py's scheduler option) and threadpoolctl
        have no rosdep key: pip install them (requirements.txt). -->
 

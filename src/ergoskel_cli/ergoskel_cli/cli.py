@@ -10,7 +10,7 @@ from pathlib import Path
 
 from ergoskel_common.params import ParamError
 
-from ergoskel_runtime.bagio import BagError, print_progress
+from ergoskel_runtime.bagio import BagError
 
 
 def _note_replaced(params, names, why: str) -> None:
@@ -23,14 +23,14 @@ def _note_replaced(params, names, why: str) -> None:
 def _replay(args) -> int:
     from ergoskel_runtime.faults import FaultSpec
     from ergoskel_runtime.graph import GraphParams
+    from ergoskel_runtime.progress import PhaseBars
     from ergoskel_runtime.replay import replay
     from ergoskel_runtime.report import human_summary
 
     params = GraphParams.from_yaml(args.params)
     faults = [FaultSpec.parse(text) for text in args.fault]
-    summary = replay(args.bag, args.out, params, None if args.quiet else print_progress, faults)
-    if not args.quiet:
-        print('\r', end='', file=sys.stderr)
+    with PhaseBars() as bars:
+        summary = replay(args.bag, args.out, params, None if args.quiet else bars, faults)
     print(human_summary(summary))
     print(f'wrote {args.out}/: bag/ ({summary["messages_written"]} messages), summary.json, '
           f'{", ".join(summary["figures"])}')
@@ -69,7 +69,8 @@ def _c3d2bag(args) -> int:
     report = convert(args.c3d, args.out, plate=args.plate, plate_csv_path=args.plate_csv,
                      plate_columns=args.plate_columns, plate_length_unit=args.plate_unit,
                      plate_feet=args.plate_feet, no_plate=args.no_plate, axes=args.axes,
-                     rate_hz=args.rate, params=params, **maps)
+                     rate_hz=args.rate, params=params, reference_csv=args.reference_moment,
+                     **maps)
     print(f'wrote {args.out}: {report["frames"]} marker frames at {report["point_rate_hz"]:g} Hz '
           f'-> {report["samples"]} samples at {report["rate_hz"]:g} Hz, '
           f'{report["messages_written"]} messages')
@@ -146,7 +147,8 @@ def _experiments(args) -> int:
     params = GraphParams.from_yaml(args.params)
     _note_replaced(params, ['required_torque.assist_percent'],
                    f'by each of {", ".join(f"{a:g}" for a in ASSISTS)} % in turn')
-    rows = experiments(_lift_bags(args.bags), args.out, params, args.jobs, args.scheduler)
+    rows = experiments(_lift_bags(args.bags), args.out, params, jobs=args.jobs,
+                       scheduler=args.scheduler)
     for r in rows:
         print(f'{r.bag:<16} {r.assist_percent:5.0f} %  command peak '
               f'{r.peak_command_torque_nm:5.1f} N.m  RMSE {r.tracking_rmse_nm:.3f} N.m  '
@@ -298,6 +300,8 @@ def parser() -> argparse.ArgumentParser:
                    help='controller rate the bag is resampled to, Hz (default 1000)')
     p.add_argument('--params', help='the graph\'s parameter YAML: its insole calibration makes '
                                     'the virtual insole')
+    p.add_argument('--reference-moment', metavar='CSV',
+                   help='the lab\'s L5/S1 moment (columns time_s, l5s1_moment_nm) for validate')
     p.set_defaults(func=_c3d2bag)
 
     p = command('library', 'regenerate the bundled trial library bit for bit',
@@ -366,7 +370,7 @@ def main(argv=None) -> int:
     try:
         return args.func(args)
     except (BagError, ParamError, ValueError) as exc:  # FaultError is a ValueError
-        print(f'\nergoskel: error: {" ".join(str(exc).split())}', file=sys.stderr)  # one line
+        print(f'ergoskel: error: {" ".join(str(exc).split())}', file=sys.stderr)  # one line
         return 2
     except ModuleNotFoundError as exc:
         if exc.name not in EXTRAS:

@@ -1,16 +1,18 @@
 """``ergoskel experiments``: the seed's simulation experiments, rerun (seed §4.2, Figures 27-32).
 
-Every lift bag at 25, 50, 75 and 100 % assist, through the same graph as
+Every lift bag at 25, 50, 75 and 100 % assist, under each model of tau_1
+(:data:`MODELS`: the seed's static formula with its fixed load, and the
+dynamic model with the load from the insole), through the same graph as
 ``ergoskel replay`` (in one process, nothing else changed), into a table of
 peak required and delivered torque, tracking RMSE and largest error, peak
-current and BCF reduction, and figures laid out like the seed's:
+current and BCF reduction, and figures laid out like the seed's, per model:
 
-* ``posture_<bag>.png``: torque, torque error, current and speed at 100 %
-  (Figures 27-28);
-* ``required_torque_by_posture.png`` (Figure 29);
-* ``rmse_by_posture.png``: tracking RMSE per posture and assist (Figure 30);
-* ``torque_by_assist.png`` and ``error_by_assist.png`` on the first bag
-  (Figures 31-32).
+* ``posture_<bag>_<model>.png``: torque, torque error, current and speed at
+  100 % (Figures 27-28);
+* ``required_torque_by_posture_<model>.png`` (Figure 29);
+* ``rmse_by_posture_<model>.png``: tracking RMSE per posture and assist (Figure 30);
+* ``torque_by_assist_<model>.png`` and ``error_by_assist_<model>.png`` on the
+  first bag (Figures 31-32).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ergoskel_estimation.required_torque import SEED_MODEL
 from ergoskel_runtime.bagio import atomic_dir
 from ergoskel_runtime.graph import GraphParams, run
 from ergoskel_runtime.replay import at_bag_rate
@@ -29,6 +32,7 @@ from ergoskel_runtime.report import pyplot, strict_numbers, summarize, torque_fi
 from ergoskel_runtime.sweep import run_all, trial_inputs
 
 ASSISTS = (25.0, 50.0, 75.0, 100.0)
+MODELS = {'static': SEED_MODEL, 'dynamic': {'model': 'dynamic', 'load_mode': 'estimated'}}
 # What the figures draw (report.torque_figure and _plots): all a run sends back besides its row.
 DRAWN = ('stamp_ns', 'body_torque_nm', 'spring_torque_nm', 'command_torque_nm',
          'joint_torque_nm', 'current_a', 'current_cmd_a', 'motor_speed_rad_s', 'safety_state')
@@ -37,6 +41,7 @@ DRAWN = ('stamp_ns', 'body_torque_nm', 'spring_torque_nm', 'command_torque_nm',
 @dataclasses.dataclass(frozen=True)
 class Row:
     bag: str
+    model: str
     assist_percent: float
     peak_required_torque_nm: float
     peak_command_torque_nm: float
@@ -50,24 +55,27 @@ class Row:
     trips: int
 
 
-def run_one(task: tuple[Path, float, GraphParams]) -> tuple[Row, dict, dict]:
-    """One bag at one assist level: its row, the row as strict JSON (null and the reason
-    where a number is NaN), and the signals the figures draw."""
-    bag, assist, params = task
+def run_one(task: tuple[Path, str, float, GraphParams]) -> tuple[Row, dict, dict]:
+    """One bag under one model (:data:`MODELS`) at one assist level: its row, the row as
+    strict JSON (null and the reason where a number is NaN), and the signals the figures
+    draw."""
+    bag, model, assist, params = task
     inputs, dt_s = trial_inputs(bag)
-    p = at_bag_rate(params, bag, dt_s).updated('required_torque', {'assist_percent': assist})
+    p = at_bag_rate(params, bag, dt_s).updated(
+        'required_torque', {**MODELS[model], 'assist_percent': assist})
     sig = run(inputs, p)
     s = summarize(sig, p)
-    row = Row(bag.name, assist, *(s[f.name] for f in dataclasses.fields(Row)[2:-1]),
+    row = Row(bag.name, model, assist, *(s[f.name] for f in dataclasses.fields(Row)[3:-1]),
               s['safety']['trips'])
     return row, strict_numbers(dataclasses.asdict(row), sig), {k: sig[k] for k in DRAWN}
 
 
-def _plots(out: Path, runs: dict[str, dict], rows: list[Row]) -> list[str]:
+def _plots(out: Path, runs: dict[str, dict], rows: list[Row], model: str) -> list[str]:
     plt = pyplot()
     names = []
 
     def save(fig, name):
+        name = name.replace('.png', f'_{model}.png')
         fig.savefig(out / name, dpi=110)
         plt.close(fig)
         names.append(name)
@@ -76,12 +84,12 @@ def _plots(out: Path, runs: dict[str, dict], rows: list[Row]) -> list[str]:
         return (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
 
     for bag, sigs in runs.items():
-        names.append(torque_figure(sigs[100.0], out / f'posture_{bag}.png').name)
+        names.append(torque_figure(sigs[100.0], out / f'posture_{bag}_{model}.png').name)
     fig, ax = plt.subplots(figsize=(9, 4), constrained_layout=True)
     for bag, sigs in runs.items():
         ax.plot(t_s(sigs[100.0]), sigs[100.0]['body_torque_nm'], lw=1, label=bag)
     ax.set(xlabel='time [s]', ylabel='required torque tau_1 [N.m]',
-           title='Torque requirement by posture (cf. seed Figure 29)')
+           title=f'Torque requirement by posture, {model} model (cf. seed Figure 29)')
     ax.legend(fontsize=8)
     save(fig, 'required_torque_by_posture.png')
 
@@ -117,14 +125,16 @@ def _plots(out: Path, runs: dict[str, dict], rows: list[Row]) -> list[str]:
 def _report(rows: list[Row], pngs: list[str]) -> str:
     lines = ['# The seed\'s experiments, rerun', '',
              'Every lift bag at 25-100 % assist through the graph of `ergoskel replay` '
-             '(default parameters otherwise). Torques per side of the device.', '',
-             '| bag | assist % | required peak N.m | command peak N.m | delivered peak N.m '
-             '| RMSE N.m | max error N.m | current peak A | BCF peak N unassisted -> with '
+             '(default parameters otherwise), under the seed\'s static tau_1 with its fixed '
+             'load and under the dynamic one with the load from the insole. Torques per side '
+             'of the device.', '',
+             '| bag | model | assist % | required peak N.m | command peak N.m | delivered peak '
+             'N.m | RMSE N.m | max error N.m | current peak A | BCF peak N unassisted -> with '
              'device | BCF reduction % | trips |',
-             '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |']
+             '| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |']
     for r in rows:
         lines.append(
-            f'| {r.bag} | {r.assist_percent:.0f} | {r.peak_required_torque_nm:.1f} | '
+            f'| {r.bag} | {r.model} | {r.assist_percent:.0f} | {r.peak_required_torque_nm:.1f} | '
             f'{r.peak_command_torque_nm:.1f} | {r.peak_measured_torque_nm:.1f} | '
             f'{r.tracking_rmse_nm:.3f} | {r.tracking_max_abs_error_nm:.3f} | '
             f'{r.peak_current_a:.2f} | {r.peak_bcf_unassisted_n:.0f} -> '
@@ -136,9 +146,10 @@ def _report(rows: list[Row], pngs: list[str]) -> str:
 
 
 def experiments(bags: Sequence[str | Path], out_dir: str | Path,
-                params: GraphParams | None = None, jobs: int | None = None,
-                scheduler: str | None = None) -> list[Row]:
-    """Run every bag at every assist level; write experiments.md, .json and figures.
+                params: GraphParams | None = None, models=tuple(MODELS),
+                jobs: int | None = None, scheduler: str | None = None) -> list[Row]:
+    """Run every bag at every assist level under each model; write experiments.md, .json
+    and figures.
 
     The runs go out as :func:`ergoskel_runtime.sweep.run_all` sends them
     (``jobs`` processes, or the Dask ``scheduler``); the table is the same.
@@ -147,14 +158,15 @@ def experiments(bags: Sequence[str | Path], out_dir: str | Path,
     bags = [Path(bag).absolute() for bag in bags]
     for bag in bags:
         trial_inputs(bag)   # read here once: a bad bag stops it now, and forked workers inherit
-    tasks = [(bag, a, params) for bag in bags for a in ASSISTS]
+    tasks = [(bag, m, a, params) for m in models for bag in bags for a in ASSISTS]
     done = run_all(run_one, tasks, jobs, scheduler, desc='experiments')
     rows = [row for row, _, _ in done]
     runs: dict[str, dict] = {}
-    for (bag, a, _), (_, _, sig) in zip(tasks, done):
-        runs.setdefault(bag.name, {})[a] = sig
+    for (bag, m, a, _), (_, _, sig) in zip(tasks, done):
+        runs.setdefault(m, {}).setdefault(bag.name, {})[a] = sig
     with atomic_dir(Path(out_dir)) as tmp:
-        pngs = _plots(tmp, runs, rows)
+        pngs = [n for m in models for n in _plots(tmp, runs[m], [r for r in rows if r.model == m],
+                                                  m)]
         (tmp / 'experiments.md').write_text(_report(rows, pngs))
         table = [strict for _, strict, _ in done]
         (tmp / 'experiments.json').write_text(json.dumps(table, indent=2, allow_nan=False) + '\n')

@@ -20,7 +20,8 @@ from ergoskel_runtime import sweep
 from ergoskel_runtime.sweep import Runner, run_all, trial_inputs
 
 BAGS = Path(__file__).resolve().parents[3] / 'bags'
-TASKS = [(BAGS / b, a, GraphParams()) for b in ('squat_15kg', 'stoop_10kg') for a in ASSISTS]
+TASKS = [(BAGS / b, 'dynamic', a, GraphParams()) for b in ('squat_15kg', 'stoop_10kg')
+         for a in ASSISTS]
 
 
 @pytest.fixture(scope='module')
@@ -39,7 +40,7 @@ def same(a, b):
 
 def test_serial_runs_are_the_graph_itself_in_task_order(serial):
     assert [(r.bag, r.assist_percent) for r, _, _ in serial] == [
-        (b.name, a) for b, a, _ in TASKS]
+        (b.name, a) for b, _, a, _ in TASKS]
     inputs, dt = trial_inputs(BAGS / 'stoop_10kg')
     p = at_bag_rate(GraphParams(), BAGS / 'stoop_10kg', dt).updated(
         'required_torque', {'assist_percent': 50.0})
@@ -92,7 +93,7 @@ def test_a_local_dask_cluster_gives_the_serial_results(serial, cluster):
 
 
 def test_a_failing_run_on_the_cluster_raises_its_own_error(cluster, tmp_path):
-    tasks = [TASKS[0], (tmp_path / 'nope', 50.0, GraphParams())]
+    tasks = [TASKS[0], (tmp_path / 'nope', 'dynamic', 50.0, GraphParams())]
     with pytest.raises(BagError, match='nope: no such bag'):
         run_all(run_one, tasks, scheduler=cluster)
 

@@ -22,5 +22,7 @@ setup(
     maintainer_email='dev@ergoskel.org',
     description='Parameter and launch files of the ergoskel stack, and its graph in one process.',
     license='Apache-2.0',
-    entry_points={'console_scripts': ['graph = ergoskel_bringup.graph:main']},
+    entry_points={'console_scripts': ['graph = ergoskel_bringup.graph:main',
+                                    'loop = ergoskel_bringup.graph:main_loop',
+                                    'estimation = ergoskel_bringup.graph:main_estimation']},
 )

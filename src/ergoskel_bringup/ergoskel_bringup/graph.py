@@ -1,15 +1,18 @@
-"""graph: every stage of the ergoskel graph in one process, on one StreamExecutor.
+"""graph, loop, estimation: stages of the ergoskel graph sharing a process.
 
-    ros2 run ergoskel_bringup graph --ros-args --params-file ergoskel.yaml
-    ros2 launch ergoskel_bringup ergoskel.launch.py     # what it launches by default
+    ros2 run ergoskel_bringup graph --ros-args --params-file ergoskel.yaml       # all seven
+    ros2 run ergoskel_bringup loop --ros-args --params-file ergoskel.yaml        # supervisor, PID, motor
+    ros2 run ergoskel_bringup estimation --ros-args --params-file ergoskel.yaml  # insole to torque
 
 Each stage is still its own node, with the names, parameters, topics and QoS
-that ``ros2 run`` gives it alone; only the process is shared, and the topics
-one stage publishes to another are handed over in-process instead of through
-DDS subscriptions (``StreamExecutor.compose``). That spares each sample 14 DDS deliveries
-between the stages, which cost a receiving process 100-180 us of CPU each
-between processes and 10-25 us within one (bench/live_graph_bench.py); the
-price is that a crash of one stage stops them all.
+that ``ros2 run`` gives it alone; only the process is shared, and the streams
+one stage publishes to another in it are handed over in-process instead of
+through DDS (``ros_executor.LocalDelivery``). ``graph`` is the launch file's
+``layout:=composed``: the fewest DDS hops, but a crash of one stage stops
+them all. ``loop`` and ``estimation`` are ``layout:=split``: the safety
+supervisor, the PID and the motor (on a device, the drive interface) in a
+process of their own, so that a crash or stall of the estimation stages
+leaves the supervisor running, and its watchdog then ramps the motor to zero.
 """
 
 from ergoskel_common.ros_spin import spin
@@ -21,8 +24,18 @@ from ergoskel_motor_sim.motor_node import MotorNode
 from ergoskel_sensing.cop_node import CopNode
 from ergoskel_sensing.insole_node import InsoleNode
 
-STAGES = (InsoleNode, CopNode, HdNode, RequiredTorqueNode, PidNode, SafetyNode, MotorNode)
+ESTIMATION = (InsoleNode, CopNode, HdNode, RequiredTorqueNode)
+LOOP = (PidNode, SafetyNode, MotorNode)
+STAGES = ESTIMATION + LOOP
 
 
 def main(args=None):
     spin(*STAGES, args=args)
+
+
+def main_loop(args=None):
+    spin(*LOOP, args=args)
+
+
+def main_estimation(args=None):
+    spin(*ESTIMATION, args=args)

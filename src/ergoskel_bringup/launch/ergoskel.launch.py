@@ -2,14 +2,18 @@
 
     ros2 launch ergoskel_bringup ergoskel.launch.py
     ros2 launch ergoskel_bringup ergoskel.launch.py bag:=bags/stoop_10kg record:=out/live
-    ros2 launch ergoskel_bringup ergoskel.launch.py params_file:=my.yaml composed:=false
+    ros2 launch ergoskel_bringup ergoskel.launch.py params_file:=my.yaml layout:=split
 
-By default the seven nodes share one process (``ergoskel_bringup graph``) and
-hand their topics to each other in-process: the layout that holds 1 kHz on a
-2-core machine (docs/performance.md, "The live graph"). With
-``composed:=false`` each node runs in its own process, as ``ros2 run`` starts
-it: a crash then stops one stage only, but DDS between processes costs more
-CPU than such a machine has at 1 kHz.
+``layout`` says which nodes share a process (docs/ros2.md, "Layouts"):
+
+* ``composed`` (the default): the seven in one (``ergoskel_bringup graph``), handing
+  their streams to each other in-process: the fewest DDS hops, but a crash of one
+  stage stops them all;
+* ``split``: the safety supervisor, the PID and the motor in one process
+  (``ergoskel_bringup loop``), the estimation stages in another
+  (``ergoskel_bringup estimation``): a crash or stall of estimation trips the
+  supervisor's watchdog and leaves the loop running;
+* ``processes``: one process per node, as ``ros2 run`` starts each.
 
 With ``bag:=``, the nodes run on the bag's clock (``use_sim_time``) and the
 bag is played with ``--clock`` (a tick every 2 ms of bag time) after
@@ -20,9 +24,9 @@ recorded to that folder (MCAP).
 """
 
 from launch import LaunchDescription
-from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess,
+from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess, OpaqueFunction,
                             RegisterEventHandler, TimerAction)
-from launch.conditions import IfCondition, UnlessCondition
+from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
@@ -37,6 +41,12 @@ OUTPUTS = ('/insole/right/forces', '/insole/right/cop', '/insole/right/load', '/
            '/estimation/required_torque', '/control/spring_torque', '/control/torque_command',
            '/control/current_command', '/safety/motor_command', '/motor/joint_state',
            '/motor/electrical', '/estimation/bcf', '/estimation/bcf_assisted', '/diagnostics')
+# executables of each layout: (package, executable, node name or None for a composed process)
+LAYOUTS = {
+    'composed': (('ergoskel_bringup', 'graph', None),),
+    'split': (('ergoskel_bringup', 'estimation', None), ('ergoskel_bringup', 'loop', None)),
+    'processes': tuple((pkg, exe, exe) for pkg, exe in NODES),
+}
 INPUTS = ('/insole/right/voltage', '/exo/joint_states')  # what the graph takes from a bag
 CLOCK_STEP_S = 0.002  # of bag time between two /clock ticks of a played bag
 
@@ -61,22 +71,24 @@ def generate_launch_description():
                               description='seconds between start and the first played sample'),
         DeclareLaunchArgument('drain_s', default_value='3.0',
                               description='seconds to keep running after the bag has played'),
-        DeclareLaunchArgument('composed', default_value='true',
-                              description='run the seven nodes in one process (false: one '
-                              'process each, isolated but too slow for 1 kHz on 2 cores)'),
+        DeclareLaunchArgument('layout', default_value='composed', choices=list(LAYOUTS),
+                              description='which nodes share a process: composed (all in '
+                              'one), split (the loop apart from estimation), processes (one '
+                              'each)'),
         DeclareLaunchArgument(
             'use_sim_time', description='run on the bag clock (default: when a bag is played)',
             default_value=PythonExpression(["'true' if '", LaunchConfiguration('bag'),
                                             "' else 'false'"])),
     ]
     parameters = [params_file, {'use_sim_time': use_sim_time}]
-    composed = LaunchConfiguration('composed')
-    nodes = [Node(package=pkg, executable=exe, name=exe, output='screen', parameters=parameters,
-                  condition=UnlessCondition(composed))
-             for pkg, exe in NODES]
-    # No name: it would rename all seven nodes; each finds its block in the file by its own.
-    nodes.append(Node(package='ergoskel_bringup', executable='graph', output='screen',
-                      parameters=parameters, condition=IfCondition(composed)))
+
+    # A composed process has no name: it would rename all its nodes; each finds its block
+    # in the parameter file by its own.
+    def nodes(context):
+        return [Node(package=pkg, executable=exe, name=name, output='screen',
+                     parameters=parameters)
+                for pkg, exe, name in LAYOUTS[LaunchConfiguration('layout').perform(context)]]
+
     record = ExecuteProcess(
         cmd=['ros2', 'bag', 'record', '-s', 'mcap', '-o', LaunchConfiguration('record'),
              '--qos-profile-overrides-path', PathJoinSubstitution([config, 'record_qos.yaml']),
@@ -102,4 +114,4 @@ def generate_launch_description():
                             actions=[EmitEvent(event=Shutdown(reason='bag played'))])]
 
     done = RegisterEventHandler(OnProcessExit(target_action=play, on_exit=after_play))
-    return LaunchDescription([*args, *nodes, record, play, done])
+    return LaunchDescription([*args, OpaqueFunction(function=nodes), record, play, done])

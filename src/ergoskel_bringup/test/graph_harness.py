@@ -59,16 +59,19 @@ def params_file_for_tests() -> str:
     return str(out)
 
 
-def launch_graph(bag: Path, composed: str = 'true') -> LaunchDescription:
-    """The shipped launch file with a bag to play (``composed``: 'false' for one process per
-    node; 'true', the launch file's default, for one process), and ReadyToTest."""
+LAYOUTS = ('composed', 'split', 'processes')  # the launch file's, its default first
+
+
+def launch_graph(bag: Path, layout: str = 'composed', params_file: str | None = None
+                 ) -> LaunchDescription:
+    """The shipped launch file in ``layout`` with a bag to play, and ReadyToTest."""
     launch_file = os.path.join(get_package_share_directory('ergoskel_bringup'), 'launch',
                                'ergoskel.launch.py')
     return LaunchDescription([
         IncludeLaunchDescription(PythonLaunchDescriptionSource(launch_file), launch_arguments={
             'bag': str(bag), 'rate': str(RATE), 'play_delay': str(PLAY_DELAY_S),
-            'drain_s': '600', 'params_file': params_file_for_tests(),
-            'composed': composed}.items()),
+            'drain_s': '600', 'params_file': params_file or params_file_for_tests(),
+            'layout': layout}.items()),
         ReadyToTest(),
     ])
 

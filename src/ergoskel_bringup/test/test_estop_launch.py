@@ -1,6 +1,6 @@
 """The e-stop in the live graph: mid-lift, the motor current ramps to zero, stays there, and
-comes back only after a deliberate re-arm with the wearer upright; in one process (the
-default) and in one process per node."""
+comes back only after a deliberate re-arm with the wearer upright; in each layout of the
+launch file (composed, split, processes)."""
 
 import unittest
 
@@ -14,7 +14,8 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from std_msgs.msg import Bool  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from graph_harness import PLAY_DELAY_S, RATE, Collector, bag_path, launch_graph  # noqa: E402
+from graph_harness import (LAYOUTS, PLAY_DELAY_S, RATE, Collector, bag_path,  # noqa: E402
+                           launch_graph)
 from ergoskel_common import contract as C  # noqa: E402
 from ergoskel_control.safety import SafetyParams  # noqa: E402
 from ergoskel_runtime import topics as T  # noqa: E402
@@ -24,9 +25,9 @@ STOP_AT = 2300  # commands received: mid-lift, near the peak of the command
 
 
 @pytest.mark.launch_test
-@launch_testing.parametrize('composed', ['true', 'false'])
-def generate_test_description(composed):
-    return launch_graph(bag_path(), composed=composed)
+@launch_testing.parametrize('layout', LAYOUTS)
+def generate_test_description(layout):
+    return launch_graph(bag_path(), layout=layout)
 
 
 class TestEmergencyStop(unittest.TestCase):

@@ -1,5 +1,5 @@
 """The launched graph, fed by `ros2 bag play`, commands what `ergoskel replay` commands:
-one process per node, and the same nodes composed in one process.
+in each layout of the launch file (composed, split, processes).
 
 Every node computes in float64 from the same float64 inputs as the replay, in
 the same sample order (the stamp gates of ergoskel_common.sync), so the
@@ -18,7 +18,8 @@ import pytest
 launch_testing = pytest.importorskip(
     'launch_testing', reason='launch_testing (ROS 2 Jazzy) is not installed here')
 
-from graph_harness import PLAY_DELAY_S, RATE, Collector, bag_path, launch_graph  # noqa: E402
+from graph_harness import (LAYOUTS, PLAY_DELAY_S, RATE, Collector, bag_path,  # noqa: E402
+                           launch_graph)
 from ergoskel_runtime import topics as T  # noqa: E402
 from ergoskel_runtime.bagio import read_topics  # noqa: E402
 from ergoskel_runtime.replay import replay  # noqa: E402
@@ -28,9 +29,9 @@ SAMPLES = 7800
 
 
 @pytest.mark.launch_test
-@launch_testing.parametrize('composed', ['false', 'true'])
-def generate_test_description(composed):
-    return launch_graph(bag_path(), composed=composed)
+@launch_testing.parametrize('layout', LAYOUTS)
+def generate_test_description(layout):
+    return launch_graph(bag_path(), layout=layout)
 
 
 class TestGraphMatchesReplay(unittest.TestCase):

@@ -6,19 +6,20 @@ QoS: every topic of the graph is a 1 kHz stream whose every sample counts
 RELIABLE with a deep KEEP_LAST queue: a slow node falls behind for a moment
 instead of silently losing samples. VOLATILE: a late joiner gets no history.
 
-Subscriptions take every message queued at a wake-up (:func:`subscribe`): a
-wake-up costs far more than a take (about 15 us), so a node that fell behind
-catches up in one wake-up instead of one per sample (see ros_executor).
-Publishers refill one message per topic (:class:`StampedPublisher`), publish
-it only to subscribers that are there, and hand it straight to the
-subscriptions of nodes composed into the same process
-(:meth:`ergoskel_common.ros_executor.StreamExecutor.compose`).
+A node's stream callbacks take a sequence of messages, oldest first
+(:func:`subscribe`): one from DDS, or every message queued in-process
+(:class:`ergoskel_common.ros_executor.LocalDelivery`). Publishers refill one
+message per topic (:class:`StampedPublisher`), publish it only to DDS
+subscribers that are there, and hand it straight to the streams of nodes
+composed into the same process. Both register with this module, not with the
+rclpy objects, so that composing needs rclpy's public API only.
 """
 
 from __future__ import annotations
 
 import array
 import functools
+import weakref
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -28,34 +29,30 @@ from sensor_msgs.msg import JointState, PointCloud2, PointField
 from sensor_msgs_py import point_cloud2
 from std_msgs.msg import Header
 
-from .ros_executor import STAMPED_MARK, STREAM_MARK
-
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 
+# node -> its Streams / StampedPublishers, in the order made (what LocalDelivery composes)
+STREAMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+PUBLISHERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
-BATCH_MAX = 200  # messages taken per wake-up at most, so timers and services still get a turn
+
+class Stream:
+    """One of a node's stream subscriptions: ``on_messages`` gets a sequence of messages."""
+
+    def __init__(self, node, msg_type, topic: str, on_messages, qos: QoSProfile):
+        self.node, self.msg_type, self.topic, self.on_messages = node, msg_type, topic, on_messages
+        self.subscription = node.create_subscription(msg_type, topic, self.on_message, qos)
+        STREAMS.setdefault(node, []).append(self)
+
+    def on_message(self, msg) -> None:
+        self.on_messages((msg,))
 
 
-def subscribe(node, msg_type, topic: str, on_messages, qos: QoSProfile = STREAM_QOS):
-    """Subscribe ``on_messages(messages)``: every message queued when it runs, oldest first.
-
-    The take is the one rclpy's executor and ``wait_for_message`` make.
-    """
-    def take_queued(first):
-        batch = [first]
-        with sub.handle:
-            while len(batch) < BATCH_MAX:
-                taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                if taken is None:
-                    break
-                batch.append(taken[0])
-        on_messages(batch)
-
-    sub = node.create_subscription(msg_type, topic, take_queued, qos)
-    setattr(sub, STREAM_MARK, on_messages)  # StreamExecutor may call it directly
-    return sub
+def subscribe(node, msg_type, topic: str, on_messages, qos: QoSProfile = STREAM_QOS) -> Stream:
+    """Subscribe ``on_messages(messages)``: a sequence of messages, oldest first."""
+    return Stream(node, msg_type, topic, on_messages, qos)
 
 
 class StampedPublisher:
@@ -68,27 +65,30 @@ class StampedPublisher:
 
     As rclcpp does with intra-process delivery, a message goes to DDS only when a
     subscriber is matched (a VOLATILE sample with none is dropped by DDS anyway,
-    after costing its conversion), and to ``local``, the queues of subscriptions in
-    this process (``StreamExecutor.compose``), as the object itself: ``msg`` is then
-    a copy of it to refill, with every field as published.
+    after costing its conversion), and to ``local``, the queues of streams in this
+    process (``LocalDelivery``), as the object itself: ``msg`` is then a copy of it
+    to refill, with every field as published.
     """
 
     def __init__(self, node, msg_type, topic: str, frame: str, qos: QoSProfile = STREAM_QOS):
-        self._pub = node.create_publisher(msg_type, topic, qos)
-        setattr(self._pub, STAMPED_MARK, self)
+        self.publisher = node.create_publisher(msg_type, topic, qos)
+        self.topic, self.msg_type = topic, msg_type
         self.local: list[list] = []
+        self.delivery = None  # the LocalDelivery that empties ``local``
         self.msg = msg_type()
         self.msg.header.frame_id = frame
+        PUBLISHERS.setdefault(node, []).append(self)
 
     def publish(self, t_ns: int) -> None:
         msg = self.msg
         stamp = msg.header.stamp
         stamp.sec, stamp.nanosec = divmod(t_ns, 1_000_000_000)
-        if self._pub.get_subscription_count():
-            self._pub.publish(msg)
+        if self.publisher.get_subscription_count():
+            self.publisher.publish(msg)
         if self.local:
             for queue in self.local:
                 queue.append(msg)
+            self.delivery.wake()
             self.msg = copy_message(msg)
 
 
@@ -98,20 +98,16 @@ _COPY_PLANS: dict = {}
 def copy_message(msg):
     """A copy of a rosidl message whose nested messages are copies and whose other field
     values are shared: a node refills nested fields in place (``msg.wrench.force.z = f``)
-    but assigns sequences whole. It keeps what a node set once (frame, joint names, a
-    cloud's layout) and costs less than rosidl's constructor (2.0 against 2.8 us for
-    a WrenchStamped), whose field checks it skips."""
+    but assigns sequences whole, so this keeps what a node set once (frame, joint
+    names, a cloud's layout) without copying a cloud's data."""
     cls = type(msg)
     plan = _COPY_PLANS.get(cls)
     if plan is None:
         plan = _COPY_PLANS[cls] = tuple(
-            (slot, hasattr(type(getattr(msg, slot)), '_fields_and_field_types'))
-            for slot in cls.__slots__)
-    new = cls.__new__(cls)
-    for slot, nested in plan:
-        value = getattr(msg, slot)
-        setattr(new, slot, copy_message(value) if nested else value)
-    return new
+            (field, hasattr(type(getattr(msg, field)), 'get_fields_and_field_types'))
+            for field in cls.get_fields_and_field_types())
+    return cls(**{field: copy_message(getattr(msg, field)) if nested else getattr(msg, field)
+                  for field, nested in plan})
 
 
 def stamp_ns(msg) -> int:

@@ -1,7 +1,8 @@
 """Every node's ``main``: init, spin until Ctrl-C or launch shutdown, clean up (rclpy glue).
 
-The shape of ``demo_nodes_py``'s mains, written once, on the :class:`StreamExecutor`; nodes
-spun together get their topics to each other in-process (``StreamExecutor.compose``).
+The shape of ``demo_nodes_py``'s mains, written once, on :func:`ros_executor.make_executor`;
+nodes spun together in one process get their streams to each other in-process
+(:class:`ros_executor.LocalDelivery`).
 """
 
 from __future__ import annotations
@@ -9,25 +10,27 @@ from __future__ import annotations
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-from .ros_executor import StreamExecutor
+from .ros_executor import LocalDelivery, make_executor
 
 
 def spin(*node_classes, args=None) -> None:
     """Run one node of each of ``node_classes`` (no-argument ``rclpy.node.Node`` subclasses)."""
     rclpy.init(args=args)
-    nodes = [cls() for cls in node_classes]
-    executor = StreamExecutor()
-    for node in nodes:
-        executor.add_node(node)
-    composed = executor.compose()
-    if composed:
-        nodes[0].get_logger().info('delivered in this process: ' + ', '.join(composed))
+    nodes, executor = [], None
     try:
+        nodes = [cls() for cls in node_classes]
+        executor = make_executor()
+        for node in nodes:
+            executor.add_node(node)
+        if len(nodes) > 1:
+            composed = LocalDelivery(executor).compose(nodes)
+            nodes[0].get_logger().info('delivered in this process: ' + ', '.join(composed))
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        executor.shutdown()
+        if executor is not None:
+            executor.shutdown()
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()

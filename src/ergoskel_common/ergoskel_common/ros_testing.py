@@ -9,7 +9,7 @@ import time
 
 import rclpy
 
-from .ros_executor import StreamExecutor
+from .ros_executor import make_executor
 from .ros_io import STREAM_QOS
 
 
@@ -24,7 +24,7 @@ class Probe:
         for topic, msg_type in outputs.items():
             self.probe.create_subscription(msg_type, topic, self.got[topic].append, STREAM_QOS)
         self.pubs = {t: self.probe.create_publisher(m, t, STREAM_QOS) for t, m in inputs.items()}
-        self.executor = StreamExecutor()
+        self.executor = make_executor()
         self.executor.add_node(node)
         self.executor.add_node(self.probe)
         self.spin_until(lambda: all(p.get_subscription_count() > 0 for p in self.pubs.values())

@@ -1,5 +1,12 @@
-"""StreamExecutor under real rclpy: streams taken whole, in order; timers, services served;
-nodes composed in one process get each other's topics in-process, once, as published."""
+"""The executor and in-process delivery under real rclpy, and what they rely on rclpy for.
+
+LocalDelivery uses rclpy's public API only: ``Node.create_subscription``,
+``Node.destroy_subscription``, ``Publisher.get_subscription_count`` and
+``Executor.create_task`` running a plain function after the callback that asked for
+it, with its exception raised out of the spin. These tests check each of those on the
+executor the nodes spin on, so that an rclpy upgrade that changes one fails here, by
+name, before a launched graph goes quiet.
+"""
 
 import time
 
@@ -9,11 +16,14 @@ rclpy = pytest.importorskip(
     'rclpy', reason='rclpy (ROS 2 Jazzy) is not installed here: these tests need the real rclpy')
 
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from ergoskel_common.ros_executor import StreamExecutor  # noqa: E402
-from ergoskel_common.ros_io import STREAM_QOS, StampedPublisher, stamp_ns, subscribe, \
-    vector  # noqa: E402
+from ergoskel_common import ros_executor  # noqa: E402
+from ergoskel_common.ros_executor import EVENTS_SINCE, LocalDelivery, make_executor, \
+    rclpy_version  # noqa: E402
+from ergoskel_common.ros_io import STREAM_QOS, STREAMS, StampedPublisher, stamp_ns, \
+    subscribe, vector  # noqa: E402
 
 
 @pytest.fixture
@@ -23,6 +33,15 @@ def ros():
     rclpy.shutdown()
 
 
+@pytest.fixture(params=['events', 'single'])
+def executor(ros, request, monkeypatch):
+    """Each test on both executors make_executor gives."""
+    monkeypatch.setenv(ros_executor.EXECUTOR_ENV, request.param)
+    ex = make_executor()
+    yield ex
+    ex.shutdown()
+
+
 def spin_until(executor, done, timeout_s=10.0):
     end = time.monotonic() + timeout_s
     while not done():
@@ -30,67 +49,82 @@ def spin_until(executor, done, timeout_s=10.0):
         executor.spin_once(timeout_sec=0.01)
 
 
-def test_streams_come_whole_and_in_order_beside_timers_and_services(ros):
+def test_events_executor_on_the_rclpy_it_needs(ros, monkeypatch, capsys):
+    version = rclpy_version()
+    assert len(version) == 3 and version >= (7, 0, 0)  # Jazzy's rclpy is 7.x
+    monkeypatch.delenv(ros_executor.EXECUTOR_ENV, raising=False)
+    ex = make_executor()
+    try:
+        if version >= EVENTS_SINCE:
+            assert type(ex).__name__ == 'EventsExecutor'  # rclpy's is a factory, not a class
+            assert capsys.readouterr().err == ''
+        else:
+            assert isinstance(ex, SingleThreadedExecutor)
+            assert 'predates EventsExecutor' in capsys.readouterr().err
+    finally:
+        ex.shutdown()
+    monkeypatch.setenv(ros_executor.EXECUTOR_ENV, 'single')
+    assert isinstance(make_executor(), SingleThreadedExecutor)
+    monkeypatch.setenv(ros_executor.EXECUTOR_ENV, 'fast')
+    with pytest.raises(ValueError, match='ERGOSKEL_EXECUTOR'):
+        make_executor()
+
+
+def test_streams_in_order_beside_timers_and_services(executor):
     node = rclpy.create_node('under_test')
     peer = rclpy.create_node('peer')
-    batches, plain, with_info, ticks = [], [], [], []
+    batches, ticks = [], []
     subscribe(node, Vector3Stamped, '/a', batches.append)
-    node.create_subscription(Vector3Stamped, '/b', plain.append, STREAM_QOS)  # not a stream
-    node.create_subscription(Vector3Stamped, '/b', lambda m, info: with_info.append(info),
-                             STREAM_QOS)  # with message info: the stock path
     node.create_timer(0.005, lambda: ticks.append(1))
     node.create_service(Trigger, '/poke', lambda req, res: setattr(res, 'success', True) or res)
     pub_a = peer.create_publisher(Vector3Stamped, '/a', STREAM_QOS)
-    pub_b = peer.create_publisher(Vector3Stamped, '/b', STREAM_QOS)
     client = peer.create_client(Trigger, '/poke')
-    executor = StreamExecutor()
     executor.add_node(node)
     executor.add_node(peer)
     try:
-        spin_until(executor, lambda: pub_a.get_subscription_count() and
-                   pub_b.get_subscription_count() and client.service_is_ready())
-        for k in range(300):  # queued before the node runs: more than one take per wake-up
+        spin_until(executor, lambda: pub_a.get_subscription_count() and client.service_is_ready())
+        for k in range(300):  # queued before the node runs
             pub_a.publish(vector(k, 'f', x=float(k)))
-        pub_b.publish(vector(7, 'f'))
-        spin_until(executor, lambda: sum(map(len, batches)) == 300 and plain and with_info)
-        got = [stamp_ns(m) for batch in batches for m in batch]
-        assert got == list(range(300))                  # every message once, in order
-        assert max(map(len, batches)) > 1               # taken together, not one wake-up each
-        assert stamp_ns(plain[0]) == 7                  # a plain subscription, once
-        assert len(plain) == 1 and 'source_timestamp' in with_info[0]
+        spin_until(executor, lambda: sum(map(len, batches)) == 300)
+        assert [stamp_ns(m) for batch in batches for m in batch] == list(range(300))
         future = client.call_async(Trigger.Request())
         spin_until(executor, future.done)
         assert future.result().success
         n = len(ticks)
         spin_until(executor, lambda: len(ticks) >= n + 3)  # the timer keeps firing
     finally:
-        executor.shutdown()
         node.destroy_node()
         peer.destroy_node()
 
 
-def test_composed_nodes_get_each_others_stream_in_process_once_each_as_published(ros):
+def test_composed_nodes_get_each_others_stream_in_process_once_each_as_published(executor):
     maker = rclpy.create_node('maker')
     user = rclpy.create_node('user')
     watcher = rclpy.create_node('watcher')  # stands for another process: a DDS subscriber
     out = StampedPublisher(maker, Vector3Stamped, '/made', 'hip')
-    batches, watched, heard = [], [], []
-    subscribe(user, Vector3Stamped, '/made', batches.append)
+    batches, watched, heard, order = [], [], [], []
+    subscribe(user, Vector3Stamped, '/made', lambda ms: (batches.append(ms), order.append('in')))
     subscribe(user, Vector3Stamped, '/outside', heard.extend)  # no publisher in the process
     watcher.create_subscription(Vector3Stamped, '/made', watched.append, STREAM_QOS)
     outside = watcher.create_publisher(Vector3Stamped, '/outside', STREAM_QOS)
-    executor = StreamExecutor()
     for node in (maker, user, watcher):
         executor.add_node(node)
+    delivery = LocalDelivery(executor)
     try:
-        assert executor.compose() == ['/made']
-        assert executor.compose() == []  # once is all
+        assert delivery.compose([maker, user, watcher]) == ['/made']
+        assert delivery.compose([maker, user, watcher]) == []  # once is all
         assert [s.topic_name for s in user.subscriptions] == ['/outside']  # no second copy
-        spin_until(executor, lambda: out._pub.get_subscription_count() == 1 and
+        assert [s.topic for s in STREAMS[user]] == ['/outside']
+        spin_until(executor, lambda: out.publisher.get_subscription_count() == 1 and
                    outside.get_subscription_count() == 1)
-        for k in range(300):  # one message object, refilled: each must arrive as it was
-            out.msg.vector.x = float(k)
-            out.publish(k)
+
+        def publish_all():  # one message object, refilled: each must arrive as it was
+            if not order:
+                for k in range(300):
+                    out.msg.vector.x = float(k)
+                    out.publish(k)
+                order.append('published')
+        maker.create_timer(0.01, publish_all)
         outside.publish(vector(5, 'f'))
         spin_until(executor, lambda: sum(map(len, batches)) >= 300 and len(watched) == 300
                    and heard)
@@ -100,10 +134,64 @@ def test_composed_nodes_get_each_others_stream_in_process_once_each_as_published
         assert [stamp_ns(m) for m in got] == list(range(300))
         assert [m.vector.x for m in got] == [float(k) for k in range(300)]
         assert {m.header.frame_id for m in got} == {'hip'}
-        assert len(batches) < 300  # what queued between wake-ups comes whole
+        # Delivered after the callback that published, in one hand-over: a task, not a call.
+        assert order[0] == 'published' and len(batches) == 1
         assert [m.vector.x for m in watched] == [float(k) for k in range(300)]
         assert stamp_ns(heard[0]) == 5  # other topics still come over DDS
     finally:
-        executor.shutdown()
         for node in (maker, user, watcher):
             node.destroy_node()
+
+
+def test_what_composed_nodes_publish_to_each_other_settles_in_one_task(executor):
+    a, b = rclpy.create_node('a'), rclpy.create_node('b')
+    ping = StampedPublisher(a, Vector3Stamped, '/ping', 'f')
+    pong = StampedPublisher(b, Vector3Stamped, '/pong', 'f')
+    seen = []
+
+    def on_ping(msgs):
+        for m in msgs:
+            seen.append(('ping', stamp_ns(m)))
+            if stamp_ns(m) < 250:  # past ROUNDS of hand-over: another task
+                pong.publish(stamp_ns(m) + 1)
+
+    def on_pong(msgs):
+        for m in msgs:
+            seen.append(('pong', stamp_ns(m)))
+            ping.publish(stamp_ns(m) + 1)
+    subscribe(b, Vector3Stamped, '/ping', on_ping)
+    subscribe(a, Vector3Stamped, '/pong', on_pong)
+    executor.add_node(a)
+    executor.add_node(b)
+    delivery = LocalDelivery(executor)
+    try:
+        assert delivery.compose([a, b]) == ['/ping', '/pong']
+        a.create_timer(0.01, lambda: ping.publish(0) if not seen else None)
+        spin_until(executor, lambda: seen and seen[-1] == ('ping', 250))
+        assert seen == [('ping' if k % 2 == 0 else 'pong', k) for k in range(251)]
+        assert not delivery.pending
+    finally:
+        a.destroy_node()
+        b.destroy_node()
+
+
+def test_a_failing_callback_in_delivery_stops_the_spin(executor):
+    """A stage that raises must stop its process, as a DDS callback's exception does: the
+    launch file then sees a process die, and the supervisor's watchdog a stale input."""
+    a, b = rclpy.create_node('a'), rclpy.create_node('b')
+    out = StampedPublisher(a, Vector3Stamped, '/x', 'f')
+
+    def broken(msgs):
+        raise ZeroDivisionError('stage bug')
+    subscribe(b, Vector3Stamped, '/x', broken)
+    executor.add_node(a)
+    executor.add_node(b)
+    LocalDelivery(executor).compose([a, b])
+    a.create_timer(0.01, lambda: out.publish(1))
+    try:
+        with pytest.raises(ZeroDivisionError, match='stage bug'):
+            spin_until(executor, lambda: False, timeout_s=5.0)
+    finally:
+        a.destroy_node()
+        b.destroy_node()
+

@@ -2,30 +2,38 @@
 
 Run by hand where ROS 2 Jazzy and the built workspace are sourced:
 
-    python bench/live_graph_bench.py [--seconds 10] [--bag bags/stoop_10kg]
+    python bench/live_graph_bench.py [--seconds 10] [--bag bags/stoop_10kg] [--only LABEL]
 
-Measures, side by side in this one run:
+Measures, side by side in this one run, for each layout of the launch file
+(``processes``: one process per node; ``split``: two processes; ``composed``: one):
 
-* ``chain, processes``: a source, five relays and a sink, one process each (the baseline);
-* ``chain, one process``: the same seven nodes on one SingleThreadedExecutor;
-* ``graph, processes``: the ergoskel graph with one process per node (``ros2 run``, each on
-  ergoskel_common's StreamExecutor; what ``composed:=false`` launches);
-* ``graph, one process``: the same nodes in one process (``ros2 run ergoskel_bringup graph``,
-  what the launch file runs by default), their topics to each other delivered in-process.
+* ``chain``: a source, five relays and a sink, plain rclpy, the relays grouped as the
+  layout groups the graph's nodes (5 x 1, 3 + 2, 5), on EventsExecutor (``events``)
+  and on SingleThreadedExecutor (``single``);
+* ``graph``: the ergoskel graph as the launch file starts it (``ros2 run``, each
+  process on ``make_executor``'s executor, ``ERGOSKEL_EXECUTOR`` set to each in turn);
+* ``graph, composed, events, dds``: the seven nodes in one process on EventsExecutor
+  without ``LocalDelivery``, every stream over DDS: what in-process delivery is for;
 
-A source offers samples at 1 kHz (catching up on late ones, so the offered rate holds;
-``on time`` is the share of samples sent within a period of when they were due), each
-stamped with the wall clock: alone in its process it paces itself with sleeps, as a
-driver would; in the one-process chain it is a 1 ms timer. For the graph the samples are
-the bag's insole and joint-state messages, and the sink listens to
-``/safety/motor_command``, the graph's last word. ``out`` counts the samples that got a
-command within a second of the last one sent (the supervisor's watchdog ticks, half a
-period off the sample grid, are not samples: ``wd`` counts those before the last sample,
-each one a moment the supervisor found its inputs stale; after it, the supervisor rightly
-ramps the motor down, the source having stopped). Latency is sink arrival minus the stamp
-the command carries from its sample; ``lag growth`` is the median latency of the last
-tenth of the run minus that of the first (a graph that cannot keep up grows it without
-bound). CPU is each process's user+system time over the run, its DDS threads included.
+and then each node's per-message cost: the seven nodes composed in this one process
+fed the bag's samples as fast as they go, the time spent in each node's callbacks per
+sample (its Python, with the stage math and the publishes; the DDS take of an input
+from another process comes on top, in the CPU column above).
+
+A source process offers samples at 1 kHz, pacing itself with sleeps as a driver
+would (catching up on late ones, so the offered rate holds; ``on time`` is the share
+of samples sent within a period of when they were due), each stamped with the wall
+clock; a sink process listens. For the graph the samples are the bag's insole and
+joint-state messages, and the sink listens to ``/safety/motor_command``, the graph's
+last word. ``out`` counts the samples that got a command within a second of the last
+one sent (the supervisor's watchdog ticks, half a period off the sample grid, are not
+samples: ``wd`` counts those before the last sample, each one a moment the supervisor
+found its inputs stale; after it, the supervisor rightly ramps the motor down, the
+source having stopped). Latency is sink arrival minus the stamp the command carries
+from its sample; ``lag+`` is the median latency of the last tenth of the run minus
+that of the first (a graph that cannot keep up grows it without bound). CPU is each
+process's user+system time over the run, its DDS threads included. ``load`` is the
+machine's 1-minute load average when the configuration started.
 """
 
 from __future__ import annotations
@@ -50,107 +58,119 @@ GRAPH = (('ergoskel_sensing', 'insole'), ('ergoskel_sensing', 'cop'),
          ('ergoskel_estimation', 'hd'), ('ergoskel_estimation', 'required_torque'),
          ('ergoskel_control', 'pid'), ('ergoskel_control', 'safety'),
          ('ergoskel_motor_sim', 'motor'))
+# The launch file's layouts: the graph's processes (package, executable), and the chain's
+# relays grouped alike.
+GRAPH_LAYOUTS = {'processes': GRAPH,
+                 'split': (('ergoskel_bringup', 'estimation'), ('ergoskel_bringup', 'loop')),
+                 'composed': (('ergoskel_bringup', 'graph'),)}
+CHAIN_LAYOUTS = {'processes': ((0,), (1,), (2,), (3,), (4,)), 'split': ((0, 1, 2), (3, 4)),
+                 'composed': ((0, 1, 2, 3, 4),)}
 CHAIN = 5  # relays
 PERIOD_NS = 1_000_000
+EXECUTORS = ('events', 'single')
 
 
-# --- the roles, each run in its own process (or together in one) ------------------------------
+# --- the roles, each run in its own process ---------------------------------------------------
 
 def _now_ns(node) -> int:
     return node.get_clock().now().nanoseconds
 
 
 class Source:
-    """Publishes sample k when the wall clock says so.
+    """Publishes sample k when the wall clock says so, pacing itself with sleeps.
 
     Starts once ``matched()`` (every subscriber discovered), so no sample is sent to nobody.
-    Driven by :meth:`pace` when alone in its process, else by a 1 ms timer.
     """
 
-    def __init__(self, node, publish, count: int, matched, timer: bool):
+    def __init__(self, node, publish, count: int, matched):
         self.node, self.publish, self.count, self.matched = node, publish, count, matched
         self.sent = 0
         self.late = 0  # samples sent more than one period after they were due
         self.t0 = None
-        if timer:
-            node.create_timer(PERIOD_NS * 1e-9, self.tick)
 
     def pace(self):
-        while not self.done:
-            self.tick()
-            due = None if self.t0 is None else self.t0 + self.sent * PERIOD_NS
-            time.sleep(0.01 if due is None else max(due - _now_ns(self.node), 0) * 1e-9)
-
-    def tick(self):
-        now = _now_ns(self.node)
-        if self.t0 is None:
-            if not self.matched():
-                return
-            self.t0 = now
-        due = min((now - self.t0) // PERIOD_NS + 1, self.count)
-        while self.sent < due:
-            t = self.t0 + self.sent * PERIOD_NS
-            self.late += now - t > PERIOD_NS
-            self.publish(self.sent, t)
-            self.sent += 1
-
-    @property
-    def done(self) -> bool:
-        return self.sent >= self.count
+        while self.sent < self.count:
+            now = _now_ns(self.node)
+            if self.t0 is None:
+                if not self.matched():
+                    time.sleep(0.01)
+                    continue
+                self.t0 = now
+            due = min((now - self.t0) // PERIOD_NS + 1, self.count)
+            while self.sent < due:
+                t = self.t0 + self.sent * PERIOD_NS
+                self.late += now - t > PERIOD_NS
+                self.publish(self.sent, t)
+                self.sent += 1
+            time.sleep(max(self.t0 + self.sent * PERIOD_NS - _now_ns(self.node), 0) * 1e-9)
 
 
-class Sink:
-    """(stamp, arrival) of every message on ``topic``; ``stream``: taken as the graph's nodes
-    take them."""
-
-    def __init__(self, node, msg_type, topic, stream: bool):
-        from ergoskel_common.ros_io import STREAM_QOS, stamp_ns, subscribe
-        self.node, self.got = node, []
-        if stream:
-            subscribe(node, msg_type, topic, lambda ms: self.got.extend(
-                (stamp_ns(m), _now_ns(node)) for m in ms))
-        else:
-            node.create_subscription(msg_type, topic, lambda m: self.got.append(
-                (stamp_ns(m), _now_ns(node))), STREAM_QOS)
-
-
-def chain_nodes(seconds: float, roles: list[str]):
-    """The baseline chain's nodes for ``roles`` (source, relay<i>, sink) on this context."""
+def chain_source(seconds: float):
     from geometry_msgs.msg import Vector3Stamped
 
-    from ergoskel_common.ros_io import STREAM_QOS, vector
-    made = {}
-    for role in roles:
-        node = rclpy.create_node(f'bench_{role}')
-        if role == 'source':
-            pub = node.create_publisher(Vector3Stamped, '/bench/c0', STREAM_QOS)
-            made[role] = (node, Source(node, lambda k, t, pub=pub: pub.publish(
-                vector(t, 'bench', x=float(k))), int(seconds * 1000),
-                lambda pub=pub: pub.get_subscription_count() >= 1, timer=len(roles) > 1))
-        elif role.startswith('relay'):
-            i = int(role[5:])
-            pub = node.create_publisher(Vector3Stamped, f'/bench/c{i + 1}', STREAM_QOS)
-            node.create_subscription(Vector3Stamped, f'/bench/c{i}', pub.publish, STREAM_QOS)
-            made[role] = (node, None)
-        else:
-            made[role] = (node, Sink(node, Vector3Stamped, f'/bench/c{CHAIN}', stream=False))
-    return made
+    from ergoskel_common.ros_io import STREAM_QOS
+    node = rclpy.create_node('bench_source')
+    pub = node.create_publisher(Vector3Stamped, '/bench/c0', STREAM_QOS)
+    msg = Vector3Stamped()
+
+    def publish(k, t):
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t, 1_000_000_000)
+        msg.vector.x = float(k)
+        pub.publish(msg)
+    return node, Source(node, publish, int(seconds * 1000),
+                        lambda: pub.get_subscription_count() >= 1)
+
+
+def chain_relays(relays):
+    """Plain rclpy relays: a subscription whose callback republishes the message."""
+    from geometry_msgs.msg import Vector3Stamped
+
+    from ergoskel_common.ros_io import STREAM_QOS
+    nodes = []
+    for i in relays:
+        node = rclpy.create_node(f'bench_relay{i}')
+        pub = node.create_publisher(Vector3Stamped, f'/bench/c{i + 1}', STREAM_QOS)
+        node.create_subscription(Vector3Stamped, f'/bench/c{i}', pub.publish, STREAM_QOS)
+        nodes.append(node)
+    return nodes
 
 
 def graph_source(seconds: float, bag: Path):
     """A node publishing the bag's insole and joint samples, restamped, at 1 kHz."""
-    import numpy as np
     from sensor_msgs.msg import JointState, PointCloud2
 
     from ergoskel_common import contract as C
-    from ergoskel_common.ros_io import STREAM_QOS, cloud, header, joint_state
+    from ergoskel_common.ros_io import STREAM_QOS
+    node = rclpy.create_node('bench_source')
+    pv = node.create_publisher(PointCloud2, C.INSOLE_VOLTAGE, STREAM_QOS)
+    pj = node.create_publisher(JointState, C.JOINT_STATES, STREAM_QOS)
+    clouds, joints = bag_messages(bag)
+    n = len(clouds)
+
+    def publish(k, t):
+        sec, nanosec = divmod(t, 1_000_000_000)
+        for pub, msg in ((pj, joints[k % n]), (pv, clouds[k % n])):
+            msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+            pub.publish(msg)
+    # The insole voltages go to the insole and safety nodes, the angles to hd,
+    # required_torque and safety.
+    return node, Source(node, publish, int(seconds * 1000), lambda: (
+        pv.get_subscription_count() >= 2 and pj.get_subscription_count() >= 3))
+
+
+def bag_messages(bag: Path):
+    """The bag's insole-voltage clouds and joint states, built before the run: each sample
+    then costs the source a new stamp and two publishes."""
+    import numpy as np
+
+    from ergoskel_common import contract as C
+    from ergoskel_common.ros_io import cloud, joint_state
     from ergoskel_runtime import topics as T
     from ergoskel_runtime.bagio import read_topics
 
     cols = read_topics(bag, T.REQUIRED_INPUTS)
     v, j = cols[T.INSOLE_VOLTAGE.name], cols[T.JOINT_STATES.name]
     n = v['stamp_ns'].size
-    # Made before the run: each sample then costs the source a new stamp and two publishes.
     clouds = [cloud(0, C.INSOLE_FRAME, C.VOLTAGE_POINT_FIELDS, np.column_stack(
         [[v[f'x{i}'][k] for i in range(4)], np.zeros(4), np.zeros(4),
          [v[f'voltage{i}'][k] for i in range(4)]])) for k in range(n)]
@@ -158,89 +178,128 @@ def graph_source(seconds: float, bag: Path):
                           [j['hip_flexion_rad'][k], j['torso_flexion_rad'][k]],
                           [j['hip_velocity_rad_s'][k], j['torso_velocity_rad_s'][k]])
               for k in range(n)]
-    node = rclpy.create_node('bench_source')
-    pv = node.create_publisher(PointCloud2, C.INSOLE_VOLTAGE, STREAM_QOS)
-    pj = node.create_publisher(JointState, C.JOINT_STATES, STREAM_QOS)
+    return clouds, joints
 
-    def publish(k, t):
-        stamp = header(t, '').stamp
-        for pub, msg in ((pj, joints[k % n]), (pv, clouds[k % n])):
-            msg.header.stamp = stamp
-            pub.publish(msg)
 
-    # The insole voltages go to the insole and safety nodes, the angles to hd,
-    # required_torque and safety.
-    return node, Source(node, publish, int(seconds * 1000), lambda: (
-        pv.get_subscription_count() >= 2 and pj.get_subscription_count() >= 3), timer=False)
+def graph_nodes():
+    """The seven stage nodes, made in this process (for the dds and the cost roles)."""
+    from ergoskel_bringup.graph import STAGES
+    return [cls() for cls in STAGES]
 
 
 def run_role(args) -> None:
     """One process of a configuration; writes what it measured to ``args.result``."""
     from geometry_msgs.msg import Vector3Stamped
-    from rclpy.executors import SingleThreadedExecutor
 
     from ergoskel_common import contract as C
-    from ergoskel_common.ros_executor import StreamExecutor
+    from ergoskel_common.ros_executor import make_executor
+    from ergoskel_common.ros_io import stamp_ns, subscribe
 
-    rclpy.init(args=['--ros-args', '--params-file', args.params] if args.params else None)
-    # The baseline chain on rclpy's stock executor; ergoskel's side on the one its nodes use.
-    ex = SingleThreadedExecutor() if args.role.startswith('chain') else StreamExecutor()
-    nodes, source, sink = [], None, None
-    if args.role.startswith('chain'):
-        roles = (['source'] + [f'relay{i}' for i in range(CHAIN)] + ['sink']
-                 if args.role == 'chain-all' else [args.role[6:]])
-        for role, (node, part) in chain_nodes(args.seconds, roles).items():
-            nodes.append(node)
-            source = part if role == 'source' else source
-            sink = part if role == 'sink' else sink
+    if args.role == 'node-cost':
+        Path(args.result).write_text(json.dumps(node_cost(args)))
+        return
+    rclpy.init(args=['--ros-args', '--params-file', args.params])
+    ex = make_executor()
+    nodes, source, got = [], None, []
+    if args.role == 'chain-source':
+        node, source = chain_source(args.seconds)
+        nodes.append(node)
+    elif args.role.startswith('chain-relays'):
+        nodes += chain_relays([int(i) for i in args.role.split(':')[1].split(',')])
+    elif args.role in ('chain-sink', 'graph-sink'):
+        node = rclpy.create_node('bench_sink')
+        subscribe(node, Vector3Stamped, C.SAFETY_COMMAND if args.role == 'graph-sink'
+                  else f'/bench/c{CHAIN}',
+                  lambda ms: got.extend((stamp_ns(m), _now_ns(node)) for m in ms))
+        nodes.append(node)
     elif args.role == 'graph-source':
         node, source = graph_source(args.seconds, Path(args.bag))
         nodes.append(node)
-    elif args.role == 'graph-sink':
-        node = rclpy.create_node('bench_sink')
-        sink = Sink(node, Vector3Stamped, C.SAFETY_COMMAND, stream=True)
-        nodes.append(node)
+    elif args.role == 'graph-dds':  # the composed graph without LocalDelivery
+        nodes += graph_nodes()
     for node in nodes:
         ex.add_node(node)
     Path(args.ready).touch()
-    if args.role in ('graph-source', 'chain-source'):
+    if source is not None:
         source.pace()
-    end = None
-    while rclpy.ok():
-        if source is None and Path(args.stop).exists():
-            break
-        if source is not None and source.done and end is None:
-            end = time.monotonic() + 1.0
-        if end is not None and time.monotonic() > end:
-            break
-        ex.spin_once(timeout_sec=0.05 if source is None else 0.0005)
-        if source is None and sink is None and Path(args.stop).exists():
-            break
+        end = time.monotonic() + 1.0
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+    else:
+        while rclpy.ok() and not Path(args.stop).exists():
+            ex.spin_once(timeout_sec=0.05)
     out = {'cpu_s': sum(os.times()[:2])}
     if source is not None:
         out.update(sent=source.sent, late=source.late, t0=source.t0)
-    if sink is not None:
-        out['got'] = sink.got
+    if args.role.endswith('sink'):
+        out['got'] = got
     Path(args.result).write_text(json.dumps(out))
     ex.shutdown()
+    for node in nodes:
+        node.destroy_node()
     rclpy.try_shutdown()
+
+
+def node_cost(args, samples: int = 3000) -> dict:
+    """µs per sample spent in each node's callbacks, the seven composed in this process and
+    fed the bag's samples as fast as they go (no DDS between them)."""
+    from sensor_msgs.msg import JointState, PointCloud2
+
+    from ergoskel_common import contract as C
+    from ergoskel_common.ros_executor import LocalDelivery, make_executor
+    from ergoskel_common.ros_io import STREAMS, StampedPublisher
+
+    rclpy.init(args=['--ros-args', '--params-file', args.params])
+    ex = make_executor()
+    nodes = graph_nodes()
+    feeder = rclpy.create_node('bench_feeder')
+    volts = StampedPublisher(feeder, PointCloud2, C.INSOLE_VOLTAGE, C.INSOLE_FRAME)
+    joints = StampedPublisher(feeder, JointState, C.JOINT_STATES, C.HIP_FRAME)
+    spent = {node.get_name(): 0.0 for node in nodes}
+    for node in nodes:
+        for stream in STREAMS.get(node, ()):
+            def timed(msgs, on_messages=stream.on_messages, name=node.get_name()):
+                t0 = time.perf_counter()
+                on_messages(msgs)
+                spent[name] += time.perf_counter() - t0
+            stream.on_messages = timed
+    for node in nodes + [feeder]:
+        ex.add_node(node)
+    delivery = LocalDelivery(ex)
+    delivery.compose(nodes + [feeder])
+    clouds, states = bag_messages(Path(args.bag))
+    t0 = time.time_ns()
+    for k in range(samples):
+        if k == samples // 3:  # the first third warms up: caches, the lift engaging
+            warm = dict(spent)
+        t = t0 + k * PERIOD_NS
+        volts.msg, joints.msg = clouds[k % len(clouds)], states[k % len(states)]
+        joints.publish(t)
+        volts.publish(t)
+        while delivery.pending:
+            ex.spin_once(timeout_sec=0.0)
+    n = samples - samples // 3
+    out = {name: 1e6 * (spent[name] - warm[name]) / n for name in spent}
+    ex.shutdown()
+    for node in nodes + [feeder]:
+        node.destroy_node()
+    rclpy.try_shutdown()
+    return out
 
 
 # --- the orchestra -------------------------------------------------------------------------
 
-def _spawn(role, work, args):
-    files = {k: work / f'{role}.{k}' for k in ('ready', 'result')}
+def _spawn(role, work, args, env):
+    files = {k: work / f'{role}.{k}'.replace(':', '_') for k in ('ready', 'result')}
     cmd = [sys.executable, __file__, '--role', role, '--seconds', str(args.seconds),
            '--bag', str(args.bag), '--ready', str(files['ready']), '--result',
-           str(files['result']), '--stop', str(work / 'stop')]
-    if args.params:
-        cmd += ['--params', str(args.params)]
-    return subprocess.Popen(cmd, env=args.env, start_new_session=True), files
+           str(files['result']), '--stop', str(work / 'stop'), '--params', str(args.params)]
+    return subprocess.Popen(cmd, env=env, start_new_session=True), files
 
 
-def _ros2_run(pkg, exe, args):
+def _ros2_run(pkg, exe, args, env):
     cmd = ['ros2', 'run', pkg, exe, '--ros-args', '--params-file', str(args.params)]
-    return subprocess.Popen(cmd, env=args.env, stdout=subprocess.DEVNULL,
+    return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
 
 
@@ -267,64 +326,65 @@ def _stop(popen):
         popen.wait()
 
 
-def run_config(label: str, args) -> dict:
+def run_config(label: str, args, env: dict) -> dict:
     """Start one configuration, let the source play, collect the numbers."""
     import psutil
 
+    kind, layout, executor, *dds = label.split(', ')
+    # The source and the sink on EventsExecutor always: the executor compared is the one
+    # of the processes between them.
+    ends = dict(env, ERGOSKEL_EXECUTOR='events')
+    env = dict(env, ERGOSKEL_EXECUTOR=executor)
+    load = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         procs = []      # (Popen, files or None, name)
-        if label == 'chain, processes':
-            for role in [f'chain-relay{i}' for i in range(CHAIN)] + ['chain-sink']:
-                procs.append((*_spawn(role, work, args), role))
-            source_role = 'chain-source'
-        elif label == 'chain, one process':
-            procs.append((*_spawn('chain-all', work, args), 'chain-all'))
-            source_role = None
-        elif label == 'graph, processes':
-            procs += [(_ros2_run(pkg, exe, args), None, exe) for pkg, exe in GRAPH]
-            procs.append((*_spawn('graph-sink', work, args), 'sink'))
-            source_role = 'graph-source'
+        if kind == 'chain':
+            for group in CHAIN_LAYOUTS[layout]:
+                role = 'chain-relays:' + ','.join(map(str, group))
+                procs.append((*_spawn(role, work, args, env), 'relays ' + role[13:]))
+        elif dds:
+            procs.append((*_spawn('graph-dds', work, args, env), 'graph'))
         else:
-            procs.append((_ros2_run('ergoskel_bringup', 'graph', args), None, 'graph'))
-            procs.append((*_spawn('graph-sink', work, args), 'sink'))
-            source_role = 'graph-source'
+            procs += [(_ros2_run(pkg, exe, args, env), None, exe)
+                      for pkg, exe in GRAPH_LAYOUTS[layout]]
+        procs.append((*_spawn(f'{kind}-sink', work, args, ends), 'sink'))
         for _, files, _ in procs:
             while files is not None and not files['ready'].exists():
                 time.sleep(0.05)
         time.sleep(3.0)  # discovery, and every node's subscriptions matched
         ps = {name: psutil.Process(p.pid) for p, _, name in procs}
         cpu0 = {name: _cpu_s(p) for name, p in ps.items()}
-        source = None
-        if source_role:
-            source = (*_spawn(source_role, work, args), 'source')
-            source[0].wait()
-        else:
-            while not procs[0][1]['result'].exists():
-                time.sleep(0.1)
-        time.sleep(1.0)
+        source = (*_spawn(f'{kind}-source', work, args, ends), 'source')
+        source[0].wait()
         cpu = {name: _cpu_s(p) - cpu0[name] for name, p in ps.items()}
         (work / 'stop').touch()
         time.sleep(0.5)
         for p, _, _ in procs:
             _stop(p)
         results = {name: json.loads(files['result'].read_text())
-                   for _, files, name in procs + ([source] if source else [])
+                   for _, files, name in procs + [source]
                    if files is not None and files['result'].exists()}
-    src = results.get('source') or results.get('chain-all')
-    sink = results.get('sink') or results.get('chain-sink') or results.get('chain-all')
-    if source:
-        cpu['source'] = src['cpu_s']
+    src, sink = results['source'], results['sink']
+    cpu['source'] = src['cpu_s']
     return {'label': label, 'sent': src['sent'], 'late': src['late'], 't0': src['t0'],
-            'got': sink['got'], 'cpu_s': cpu}
+            'got': sink['got'], 'cpu_s': cpu, 'load': load}
+
+
+def labels() -> list[str]:
+    out = []
+    for layout in GRAPH_LAYOUTS:
+        out += [f'chain, {layout}, {ex}' for ex in EXECUTORS]
+        out += [f'graph, {layout}, {ex}' for ex in EXECUTORS]
+    return out + ['graph, composed, events, dds']
 
 
 def report(rows, seconds):
     import numpy as np
 
-    print(f'{"configuration":<20} {"offered":>8} {"on time":>7} {"in":>6} {"out":>6} '
+    print(f'{"configuration":<30} {"offered":>8} {"on time":>7} {"in":>6} {"out":>6} '
           f'{"dropped":>7} {"p50 ms":>7} {"p99 ms":>7} {"max ms":>7} {"lag+ ms":>8} '
-          f'{"wd":>5}  CPU % per process')
+          f'{"wd":>5} {"load":>5}  CPU % per process')
     base = {}
     for r in rows:
         # Commands of the samples sent, once each; the supervisor's watchdog ticks (half a
@@ -340,16 +400,16 @@ def report(rows, seconds):
         tenth = max(n // 10, 1)
         growth = (np.median(lat[-tenth:]) - np.median(lat[:tenth])) if n else float('nan')
         cpu = ', '.join(f'{k} {100 * v / seconds:.0f}' for k, v in r['cpu_s'].items())
-        print(f'{r["label"]:<20} {r["sent"] / seconds:7.0f}Hz '
+        print(f'{r["label"]:<30} {r["sent"] / seconds:7.0f}Hz '
               f'{100 * (1 - r["late"] / max(r["sent"], 1)):6.0f}% {r["sent"]:6d} {n:6d} '
-              f'{r["sent"] - n:7d} {p50:7.2f} {p99:7.2f} {mx:7.1f} {growth:8.2f} {ticks:5d}  '
-              f'{cpu}')
-        kind, layout = r['label'].split(', ')  # like against like: processes, one process
+              f'{r["sent"] - n:7d} {p50:7.2f} {p99:7.2f} {mx:7.1f} {growth:8.2f} {ticks:5d} '
+              f'{r["load"]:5.1f}  {cpu}')
+        kind, layout, executor = r['label'].split(', ')[:3]
         if kind == 'chain':
-            base[layout] = (p99, r['sent'] - n)
-        elif layout in base:
-            print(f'{"":<20} p99 / chain p99 ({layout}): {p99 / base[layout][0]:.2f}; '
-                  f'drops {r["sent"] - n} (chain {base[layout][1]})')
+            base[layout, executor] = p99
+        elif (layout, executor) in base:
+            print(f'{"":<30} p99 / chain p99 ({layout}, {executor}): '
+                  f'{p99 / base[layout, executor]:.2f}')
 
 
 def main() -> None:
@@ -358,7 +418,9 @@ def main() -> None:
     ap.add_argument('--bag', default=str(REPO / 'bags' / 'stoop_10kg'))
     ap.add_argument('--params', default=str(REPO / 'src' / 'ergoskel_bringup' / 'config' /
                                             'ergoskel.yaml'))
-    ap.add_argument('--only', help='one configuration label (default: all four)')
+    ap.add_argument('--only', action='append',
+                    help='a configuration label, e.g. "graph, split, events" (repeatable; '
+                    'default: all, then the node costs)')
     ap.add_argument('--role', help=argparse.SUPPRESS)
     for hidden in ('--ready', '--result', '--stop'):
         ap.add_argument(hidden, help=argparse.SUPPRESS)
@@ -370,13 +432,22 @@ def main() -> None:
     if args.role:
         run_role(args)
         return
-    labels = [args.only] if args.only else ['chain, processes', 'chain, one process',
-                                            'graph, processes', 'graph, one process']
     rows = []
-    for k, label in enumerate(labels):  # a DDS domain of its own each: no cross-talk
-        args.env = dict(os.environ, ROS_DOMAIN_ID=str(100 + k))
-        rows.append(run_config(label, args))
+    for k, label in enumerate(args.only or labels()):  # a DDS domain each: no cross-talk
+        if label not in labels():
+            raise SystemExit(f'live_graph_bench: no configuration {label!r}; one of: '
+                             + '; '.join(labels()))
+        rows.append(run_config(label, args, dict(os.environ, ROS_DOMAIN_ID=str(100 + k))))
     report(rows, args.seconds)
+    if not args.only:
+        with tempfile.TemporaryDirectory() as tmp:
+            proc, files = _spawn('node-cost', Path(tmp), args,
+                                 dict(os.environ, ROS_DOMAIN_ID='99'))
+            proc.wait()
+            cost = json.loads(files['result'].read_text())
+        print('per-message cost, us per sample, composed on EventsExecutor without DDS '
+              'between the nodes: ' + ', '.join(f'{k} {v:.0f}' for k, v in cost.items())
+              + f'; all {sum(cost.values()):.0f}')
 
 
 if __name__ == '__main__':

@@ -59,22 +59,26 @@ class LocalDelivery:
 
     :meth:`compose` replaces each ``ros_io.subscribe`` stream whose topic and type a
     ``ros_io.StampedPublisher`` of these nodes has by a queue that publisher fills.
-    A publish then asks the executor for a task (``Executor.create_task``, once
-    until it has run) that hands every queue, whole, to its callback, round after
-    round, until what the nodes publish to each other has settled: a sample goes
-    through the graph in one task, after the callback that published it. The
-    streams' DDS subscriptions are destroyed, so that no message comes twice:
-    another process publishing on such a topic is then not heard (two publishers of
-    one stream would be a wiring fault anyway), and ``ros2 node info`` no longer
-    lists them. Publishers still publish to other processes' subscribers.
+    The queues are handed, whole, to their callbacks once the callback that
+    published has returned, round after round, until what the nodes publish to
+    each other has settled: a sample goes through the graph in one go. After a
+    stream's DDS callback that is done right there; after any other callback (a
+    timer's, a service's), in a task asked of the executor (``Executor.create_task``;
+    a task costs about 20 us, so the 1 kHz path does without). The streams' DDS
+    subscriptions are destroyed, so that no message comes twice: another process
+    publishing on such a topic is then not heard (two publishers of one stream
+    would be a wiring fault anyway), and ``ros2 node info`` no longer lists them.
+    Publishers still publish to other processes' subscribers. An exception in a
+    callback comes out of the executor's spin, as from a DDS callback.
     """
 
-    ROUNDS = 100  # of delivery at most in one task, so that DDS and timers get a turn
+    ROUNDS = 100  # of hand-over at most in one go, so that DDS and timers get a turn
 
     def __init__(self, executor) -> None:
         self.executor = executor
         self.routes: list[tuple[list, object]] = []  # (queue, on_messages), in the order made
-        self.pending = False
+        self.pending = False  # queues have messages, and a hand-over is due
+        self.hosting = False  # a stream's DDS callback runs, and hands over when it returns
 
     def compose(self, nodes) -> list[str]:
         """Wire the streams between ``nodes`` (once every node is made); the topics composed."""
@@ -88,6 +92,7 @@ class LocalDelivery:
             for stream in STREAMS.get(node, ()):
                 local = publishers.get((stream.topic, stream.msg_type))
                 if not local:
+                    stream.delivery = self
                     kept.append(stream)
                     continue
                 queue: list = []
@@ -101,10 +106,11 @@ class LocalDelivery:
         return sorted(composed)
 
     def wake(self) -> None:
-        """A queue has messages: deliver them once the running callback has returned."""
+        """A queue has messages: hand them over once the running callback has returned."""
         if not self.pending:
             self.pending = True
-            self.executor.create_task(self.deliver)
+            if not self.hosting:
+                self.executor.create_task(self.deliver)
 
     def deliver(self) -> None:
         """Hand each queue's messages to its callback until none are left (or ROUNDS)."""
@@ -113,8 +119,8 @@ class LocalDelivery:
                 if not self._round():
                     return
         finally:
-            self.pending = False  # what the callbacks published meanwhile is this task's
-        self.wake()  # rounds left: a task again, behind what DDS has brought meanwhile
+            self.pending = False  # what the callbacks published meanwhile is this go's
+        self.wake()  # rounds left: a task, behind what DDS has brought meanwhile
 
     def _round(self) -> bool:
         """One hand-over of every queue, in the order made; whether any had messages."""

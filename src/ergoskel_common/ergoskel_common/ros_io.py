@@ -43,11 +43,23 @@ class Stream:
 
     def __init__(self, node, msg_type, topic: str, on_messages, qos: QoSProfile):
         self.node, self.msg_type, self.topic, self.on_messages = node, msg_type, topic, on_messages
+        self.delivery = None  # the LocalDelivery of the node's process, once composed
         self.subscription = node.create_subscription(msg_type, topic, self.on_message, qos)
         STREAMS.setdefault(node, []).append(self)
 
     def on_message(self, msg) -> None:
-        self.on_messages((msg,))
+        """A message from DDS; then what the callback published in-process is delivered."""
+        delivery = self.delivery
+        if delivery is None:
+            self.on_messages((msg,))
+            return
+        delivery.hosting = True
+        try:
+            self.on_messages((msg,))
+        finally:
+            delivery.hosting = False
+        if delivery.pending:
+            delivery.deliver()
 
 
 def subscribe(node, msg_type, topic: str, on_messages, qos: QoSProfile = STREAM_QOS) -> Stream:

@@ -143,6 +143,40 @@ def test_composed_nodes_get_each_others_stream_in_process_once_each_as_published
             node.destroy_node()
 
 
+def test_what_a_dds_callback_publishes_in_process_is_delivered_when_it_returns(executor):
+    """The 1 kHz path: a stream from DDS whose callback publishes to a composed node; that
+    node's callback runs once it has returned, before the next message from DDS (all 50
+    are queued before the first is taken: a task would run behind them)."""
+    source, relay, user = (rclpy.create_node(n) for n in ('source', 'relay', 'user'))
+    out = StampedPublisher(relay, Vector3Stamped, '/relayed', 'f')
+    events = []
+
+    def on_input(msgs):
+        for m in msgs:
+            events.append(('dds', stamp_ns(m)))
+            out.publish(stamp_ns(m))
+            events.append(('published', stamp_ns(m)))
+    subscribe(relay, Vector3Stamped, '/input', on_input)
+    subscribe(user, Vector3Stamped, '/relayed',
+              lambda ms: events.extend(('local', stamp_ns(m)) for m in ms))
+    pub = source.create_publisher(Vector3Stamped, '/input', STREAM_QOS)
+    for node in (source, relay, user):
+        executor.add_node(node)
+    delivery = LocalDelivery(executor)
+    try:
+        assert delivery.compose([relay, user]) == ['/relayed']
+        spin_until(executor, lambda: pub.get_subscription_count() == 1)
+        for k in range(50):
+            pub.publish(vector(k, 'f'))
+        spin_until(executor, lambda: len(events) == 150)
+        assert events == [e for k in range(50)
+                          for e in (('dds', k), ('published', k), ('local', k))]
+        assert not delivery.pending
+    finally:
+        for node in (source, relay, user):
+            node.destroy_node()
+
+
 def test_what_composed_nodes_publish_to_each_other_settles_in_one_task(executor):
     a, b = rclpy.create_node('a'), rclpy.create_node('b')
     ping = StampedPublisher(a, Vector3Stamped, '/ping', 'f')

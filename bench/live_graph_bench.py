@@ -247,7 +247,7 @@ def node_cost(args, samples: int = 3000) -> dict:
 
     from ergoskel_common import contract as C
     from ergoskel_common.ros_executor import LocalDelivery, make_executor
-    from ergoskel_common.ros_io import STREAMS, StampedPublisher
+    from ergoskel_common.ros_io import StampedPublisher, streams_of
 
     rclpy.init(args=['--ros-args', '--params-file', args.params])
     ex = make_executor()
@@ -257,7 +257,7 @@ def node_cost(args, samples: int = 3000) -> dict:
     joints = StampedPublisher(feeder, JointState, C.JOINT_STATES, C.HIP_FRAME)
     spent = {node.get_name(): 0.0 for node in nodes}
     for node in nodes:
-        for stream in STREAMS.get(node, ()):
+        for stream in streams_of(node):
             def timed(msgs, on_messages=stream.on_messages, name=node.get_name()):
                 t0 = time.perf_counter()
                 on_messages(msgs)

@@ -26,7 +26,7 @@ from xml.etree import ElementTree
 from ament_index_python.packages import get_package_share_directory
 from rclpy.executors import SingleThreadedExecutor
 
-from .ros_io import PUBLISHERS, STREAMS
+from .ros_io import stamped_publishers_of, streams_of
 
 EVENTS_SINCE = (7, 1, 4)  # the first Jazzy rclpy with rclpy.experimental.EventsExecutor
 EXECUTOR_ENV = 'ERGOSKEL_EXECUTOR'  # 'events' (the default) or 'single'
@@ -84,16 +84,14 @@ class LocalDelivery:
         """Wire the streams between ``nodes`` (once every node is made); the topics composed."""
         publishers: dict = {}
         for node in nodes:
-            for pub in PUBLISHERS.get(node, ()):
+            for pub in stamped_publishers_of(node):
                 publishers.setdefault((pub.topic, pub.msg_type), []).append(pub)
         composed = set()
         for node in nodes:
-            kept = []
-            for stream in STREAMS.get(node, ()):
+            for stream in streams_of(node):
                 local = publishers.get((stream.topic, stream.msg_type))
                 if not local:
                     stream.delivery = self
-                    kept.append(stream)
                     continue
                 queue: list = []
                 for pub in local:
@@ -102,7 +100,6 @@ class LocalDelivery:
                 self.routes.append((queue, stream.on_messages))
                 composed.add(stream.topic)
                 node.destroy_subscription(stream.subscription)
-            STREAMS[node] = kept
         return sorted(composed)
 
     def wake(self) -> None:

@@ -11,8 +11,9 @@ A node's stream callbacks take a sequence of messages, oldest first
 (:class:`ergoskel_common.ros_executor.LocalDelivery`). Publishers refill one
 message per topic (:class:`StampedPublisher`), publish it only to DDS
 subscribers that are there, and hand it straight to the streams of nodes
-composed into the same process. Both register with this module, not with the
-rclpy objects, so that composing needs rclpy's public API only.
+composed into the same process. Both are found from a node's public lists of
+subscriptions and publishers (:func:`streams_of`, :func:`stamped_publishers_of`):
+composing needs rclpy's public API only, and sets nothing on rclpy's objects.
 """
 
 from __future__ import annotations
@@ -33,19 +34,15 @@ STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.VOLATILE)
 
-# node -> its Streams / StampedPublishers, in the order made (what LocalDelivery composes)
-STREAMS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
-PUBLISHERS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
 
 class Stream:
     """One of a node's stream subscriptions: ``on_messages`` gets a sequence of messages."""
 
     def __init__(self, node, msg_type, topic: str, on_messages, qos: QoSProfile):
-        self.node, self.msg_type, self.topic, self.on_messages = node, msg_type, topic, on_messages
+        self.msg_type, self.topic, self.on_messages = msg_type, topic, on_messages
         self.delivery = None  # the LocalDelivery of the node's process, once composed
         self.subscription = node.create_subscription(msg_type, topic, self.on_message, qos)
-        STREAMS.setdefault(node, []).append(self)
 
     def on_message(self, msg) -> None:
         """A message from DDS; then what the callback published in-process is delivered."""
@@ -89,7 +86,7 @@ class StampedPublisher:
         self.delivery = None  # the LocalDelivery that empties ``local``
         self.msg = msg_type()
         self.msg.header.frame_id = frame
-        PUBLISHERS.setdefault(node, []).append(self)
+        _STAMPED[id(self.publisher)] = self
 
     def publish(self, t_ns: int) -> None:
         msg = self.msg
@@ -102,6 +99,21 @@ class StampedPublisher:
                 queue.append(msg)
             self.delivery.wake()
             self.msg = copy_message(msg)
+
+
+# id of an rclpy Publisher -> its StampedPublisher, which holds it: the id is the live one's
+_STAMPED: weakref.WeakValueDictionary = weakref.WeakValueDictionary()
+
+
+def streams_of(node) -> list[Stream]:
+    """The node's stream subscriptions (:func:`subscribe`), in the order made."""
+    return [s.callback.__self__ for s in node.subscriptions
+            if isinstance(getattr(s.callback, '__self__', None), Stream)]
+
+
+def stamped_publishers_of(node) -> list[StampedPublisher]:
+    """The node's stamped publishers (:class:`StampedPublisher`), in the order made."""
+    return [_STAMPED[id(p)] for p in node.publishers if id(p) in _STAMPED]
 
 
 _COPY_PLANS: dict = {}

@@ -22,7 +22,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 from ergoskel_common import ros_executor  # noqa: E402
 from ergoskel_common.ros_executor import EVENTS_SINCE, LocalDelivery, make_executor, \
     rclpy_version  # noqa: E402
-from ergoskel_common.ros_io import STREAM_QOS, STREAMS, StampedPublisher, stamp_ns, \
+from ergoskel_common.ros_io import STREAM_QOS, StampedPublisher, stamp_ns, streams_of, \
     subscribe, vector  # noqa: E402
 
 
@@ -114,7 +114,7 @@ def test_composed_nodes_get_each_others_stream_in_process_once_each_as_published
         assert delivery.compose([maker, user, watcher]) == ['/made']
         assert delivery.compose([maker, user, watcher]) == []  # once is all
         assert [s.topic_name for s in user.subscriptions] == ['/outside']  # no second copy
-        assert [s.topic for s in STREAMS[user]] == ['/outside']
+        assert [s.topic for s in streams_of(user)] == ['/outside']
         spin_until(executor, lambda: out.publisher.get_subscription_count() == 1 and
                    outside.get_subscription_count() == 1)
 

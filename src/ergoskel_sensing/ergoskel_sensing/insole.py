@@ -84,9 +84,11 @@ def sensor_forces(voltage_v: np.ndarray, p: InsoleParams) -> tuple[np.ndarray, n
     """
     v = np.asarray(voltage_v, dtype=float)
     polys = p.polys
-    force = np.empty(v.shape)
-    for i in range(SENSOR_COUNT):
-        force[..., i] = P.polyval(v[..., i], polys[i])
+    # Horner's rule for the four sensors at once: numpy's polyval, operation for operation
+    # (so the same numbers), in a third of the time on one message's four readings.
+    force = polys[:, -1] + v * 0.0
+    for k in range(polys.shape[1] - 2, -1, -1):
+        force = polys[:, k] + force * v
     saturated = (v >= p.full_scale_voltage_v) | (force >= p.force_max_n)
     force = np.where(saturated, p.force_max_n, np.maximum(force, 0.0))
     return force, saturated

@@ -122,16 +122,25 @@ _COPY_PLANS: dict = {}
 def copy_message(msg):
     """A copy of a rosidl message whose nested messages are copies and whose other field
     values are shared: a node refills nested fields in place (``msg.wrench.force.z = f``)
-    but assigns sequences whole, so this keeps what a node set once (frame, joint
-    names, a cloud's layout) without copying a cloud's data."""
+    but assigns sequences whole, so this keeps what a node set once (frame, joint names, a
+    cloud's layout) without copying a cloud's data.
+
+    It copies every slot of the message's class, as ``copy.copy`` does (rosidl_python's
+    messages keep their whole state in ``__slots__``), and skips rosidl's constructor,
+    which builds and imports every nested default: 6-11 us a message here against
+    36-64 us for the constructor given the fields, so a composed sample's copies cost
+    tens of microseconds, not hundreds."""
     cls = type(msg)
     plan = _COPY_PLANS.get(cls)
     if plan is None:
         plan = _COPY_PLANS[cls] = tuple(
-            (field, hasattr(type(getattr(msg, field)), 'get_fields_and_field_types'))
-            for field in cls.get_fields_and_field_types())
-    return cls(**{field: copy_message(getattr(msg, field)) if nested else getattr(msg, field)
-                  for field, nested in plan})
+            (slot, hasattr(type(getattr(msg, slot)), 'get_fields_and_field_types'))
+            for slot in cls.__slots__)
+    new = cls.__new__(cls)
+    for slot, nested in plan:
+        value = getattr(msg, slot)
+        setattr(new, slot, copy_message(value) if nested else value)
+    return new
 
 
 def stamp_ns(msg) -> int:

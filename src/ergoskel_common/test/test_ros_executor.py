@@ -49,7 +49,7 @@ def spin_until(executor, done, timeout_s=10.0):
         executor.spin_once(timeout_sec=0.01)
 
 
-def test_events_executor_on_the_rclpy_it_needs(ros, monkeypatch, capsys):
+def test_events_executor_on_the_rclpy_it_needs(ros, monkeypatch, capfd):
     version = rclpy_version()
     assert len(version) == 3 and version >= (7, 0, 0)  # Jazzy's rclpy is 7.x
     monkeypatch.delenv(ros_executor.EXECUTOR_ENV, raising=False)
@@ -57,10 +57,10 @@ def test_events_executor_on_the_rclpy_it_needs(ros, monkeypatch, capsys):
     try:
         if version >= EVENTS_SINCE:
             assert type(ex).__name__ == 'EventsExecutor'  # rclpy's is a factory, not a class
-            assert capsys.readouterr().err == ''
+            assert capfd.readouterr().err == ''
         else:
             assert isinstance(ex, SingleThreadedExecutor)
-            assert 'predates EventsExecutor' in capsys.readouterr().err
+            assert 'predates EventsExecutor' in capfd.readouterr().err
     finally:
         ex.shutdown()
     monkeypatch.setenv(ros_executor.EXECUTOR_ENV, 'single')

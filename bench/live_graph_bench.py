@@ -32,7 +32,8 @@ found its inputs stale; after it, the supervisor rightly ramps the motor down, t
 source having stopped). Latency is sink arrival minus the stamp the command carries
 from its sample; ``lag+`` is the median latency of the last tenth of the run minus
 that of the first (a graph that cannot keep up grows it without bound). CPU is each
-process's user+system time over the run, its DDS threads included. ``load`` is the
+process's user+system time from the first sample to a second after the last, its DDS
+threads included, as a share of one core. ``load`` is the
 machine's 1-minute load average when the configuration started.
 """
 
@@ -87,6 +88,7 @@ class Source:
         self.sent = 0
         self.late = 0  # samples sent more than one period after they were due
         self.t0 = None
+        self.on_start = None  # called once every subscriber is there, before the first sample
 
     def pace(self):
         while self.sent < self.count:
@@ -95,7 +97,9 @@ class Source:
                 if not self.matched():
                     time.sleep(0.01)
                     continue
-                self.t0 = now
+                if self.on_start is not None:
+                    self.on_start()
+                self.t0 = now = _now_ns(self.node)
             due = min((now - self.t0) // PERIOD_NS + 1, self.count)
             while self.sent < due:
                 t = self.t0 + self.sent * PERIOD_NS
@@ -220,7 +224,13 @@ def run_role(args) -> None:
     for node in nodes:
         ex.add_node(node)
     Path(args.ready).touch()
+    cpu0 = 0.0
     if source is not None:
+        def start():
+            nonlocal cpu0
+            cpu0 = sum(os.times()[:2])
+            Path(args.ready + '.go').touch()
+        source.on_start = start
         source.pace()
         end = time.monotonic() + 1.0
         while time.monotonic() < end:
@@ -228,7 +238,7 @@ def run_role(args) -> None:
     else:
         while rclpy.ok() and not Path(args.stop).exists():
             ex.spin_once(timeout_sec=0.05)
-    out = {'cpu_s': sum(os.times()[:2])}
+    out = {'cpu_s': sum(os.times()[:2]) - cpu0}
     if source is not None:
         out.update(sent=source.sent, late=source.late, t0=source.t0)
     if args.role.endswith('sink'):
@@ -352,10 +362,12 @@ def run_config(label: str, args, env: dict) -> dict:
         for _, files, _ in procs:
             while files is not None and not files['ready'].exists():
                 time.sleep(0.05)
-        time.sleep(3.0)  # discovery, and every node's subscriptions matched
         ps = {name: psutil.Process(p.pid) for p, _, name in procs}
-        cpu0 = {name: _cpu_s(p) for name, p in ps.items()}
         source = (*_spawn(f'{kind}-source', work, args, ends), 'source')
+        go = Path(str(source[1]['ready']) + '.go')
+        while not go.exists():  # every node up (their imports done) and matched
+            time.sleep(0.02)
+        cpu0 = {name: _cpu_s(p) for name, p in ps.items()}
         source[0].wait()
         cpu = {name: _cpu_s(p) - cpu0[name] for name, p in ps.items()}
         (work / 'stop').touch()
@@ -399,7 +411,7 @@ def report(rows, seconds):
         p50, p99, mx = (np.percentile(lat, q) if n else float('nan') for q in (50, 99, 100))
         tenth = max(n // 10, 1)
         growth = (np.median(lat[-tenth:]) - np.median(lat[:tenth])) if n else float('nan')
-        cpu = ', '.join(f'{k} {100 * v / seconds:.0f}' for k, v in r['cpu_s'].items())
+        cpu = ', '.join(f'{k} {100 * v / (seconds + 1.0):.0f}' for k, v in r['cpu_s'].items())
         print(f'{r["label"]:<30} {r["sent"] / seconds:7.0f}Hz '
               f'{100 * (1 - r["late"] / max(r["sent"], 1)):6.0f}% {r["sent"]:6d} {n:6d} '
               f'{r["sent"] - n:7d} {p50:7.2f} {p99:7.2f} {mx:7.1f} {growth:8.2f} {ticks:5d} '

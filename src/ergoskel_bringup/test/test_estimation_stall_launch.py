@@ -72,11 +72,16 @@ class TestEstimationStall(unittest.TestCase):
         [loop] = pids_of('loop', params_file)
         os.kill(estimation, signal.SIGSTOP)                       # a stall
         try:
-            def tripped():
-                return [s for m in self.diag for s in m.status
+            def trips(since=0):
+                return [s for m in self.diag[since:] for s in m.status
                         if s.level == DiagnosticStatus.ERROR and 'trip' in
-                        [kv.value for kv in s.values if kv.key == 'event']
-                        and 'stale_input' in [kv.value for kv in s.values if kv.key == 'faults']]
+                        [kv.value for kv in s.values if kv.key == 'event']]
+            before = len(self.diag)
+            self.assertEqual([s.message for s in trips()], [], 'a trip before the stall')
+
+            def tripped():
+                return [s for s in trips(before) if 'stale_input' in
+                        [kv.value for kv in s.values if kv.key == 'faults']]
             self.assertTrue(c.spin_until(lambda: tripped(), timeout_s=30.0))
             # The ramp: one command a period, on the loop's own, down to exactly zero.
             self.assertTrue(c.spin_until(lambda: cmds[-1][1]['safe_current_a'] == 0.0,

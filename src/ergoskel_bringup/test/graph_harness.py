@@ -45,13 +45,15 @@ def params_file_for_tests() -> str:
     machine's pauses.
 
     At a play rate of 0.25 the default 20 ms of bag time are 80 ms of wall time, which
-    a loaded machine can stall for; a trip would then (rightly) change the command. So
-    would a loop that stopped waiting for the drive (2 samples are 20 ms at 0.1x, and
+    a loaded machine can stall for; a trip would then (rightly) change the command. At
+    0.1x and 0.1 s (1 s of wall time) it still happened, on a 2-core machine at a load
+    average of 9, so the tests allow 0.3 s. So would a loop that stopped waiting for
+    the drive (2 samples are 20 ms at 0.1x, and
     the first samples after start-up can take far longer): the tests check the order.
     """
     share = get_package_share_directory('ergoskel_bringup')
     doc = yaml.safe_load(Path(share, 'config', 'ergoskel.yaml').read_text())
-    doc['safety']['ros__parameters']['stale_timeout_s'] = 0.1
+    doc['safety']['ros__parameters']['stale_timeout_s'] = 0.3
     for node in ('pid', 'safety'):
         doc[node]['ros__parameters']['loop_max_wait_samples'] = 1000
     out = Path(tempfile.mkdtemp(prefix='ergoskel_test_')) / 'params.yaml'

@@ -17,7 +17,8 @@
   <!-- ezc3d (C3D import) has no rosdep key: pip install ezc3d (requirements.txt) -->
 
   <test_depend>python3-pytest</test_depend>
-  <test_depend>ergoskel_cli</test_depend>
+  <!-- The tests also import ergoskel_cli, which depends on this package: declared, it
+       makes a cycle colcon cannot order. `colcon test` runs with the workspace sourced. -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -3,8 +3,11 @@
 Package code: ergoskel and ROS packages in package.xml (exec_depend or
 depend); third-party distributions in setup.py install_requires or an extra,
 and in package.xml under their rosdep key where one exists. Tests: the same,
-with test_depend and the 'test' extra allowed. requirements.txt holds every
-third-party distribution any package declares.
+with test_depend and the 'test' extra allowed, except an ergoskel package
+that itself depends on the tested one: declared, it would make a cycle, and
+colcon cannot order a workspace with one (`colcon test` runs with the built
+workspace sourced, so such a test still finds it). requirements.txt holds
+every third-party distribution any package declares.
 """
 
 import ast
@@ -71,6 +74,16 @@ def _xml_declares(pkg: str) -> tuple[set[str], set[str]]:
     return run, {e.text.strip() for e in root.iter('test_depend')}
 
 
+def _depends_on(pkg: str, other: str, seen=None) -> bool:
+    """Whether ``pkg`` runs with ``other``, directly or through other ergoskel packages."""
+    seen = set() if seen is None else seen
+    for dep in _xml_declares(pkg)[0] & set(PACKAGES):
+        if dep == other or (dep not in seen and not seen.add(dep)
+                            and _depends_on(dep, other, seen)):
+            return True
+    return False
+
+
 def _sources(pkg: str):
     """(file, is_test, local module names) for every Python file but setup.py."""
     for path in sorted((SRC / pkg).rglob('*.py')):
@@ -102,8 +115,17 @@ def test_every_import_is_declared(pkg):
                 if needed_xml and key not in xml_ok:
                     missing.append(f'{where}: package.xml lacks {key}')
             elif name not in xml_ok:  # an ergoskel or ROS package: package.xml names it
+                if is_test and name in PACKAGES and _depends_on(name, pkg):
+                    continue  # depends on pkg: declared, a cycle colcon cannot order
                 missing.append(f'{where}: package.xml lacks {name}')
     assert not missing, '\n'.join(missing)
+
+
+def test_no_package_xml_makes_a_cycle_colcon_cannot_order():
+    deps = {pkg: set().union(*_xml_declares(pkg)) & set(PACKAGES) for pkg in PACKAGES}
+    cycles = [f'{pkg} <-> {dep}' for pkg in PACKAGES for dep in deps[pkg]
+              if dep == pkg or _depends_on(dep, pkg) or pkg in deps[dep]]
+    assert cycles == []
 
 
 def test_the_import_table_names_the_installed_distributions():

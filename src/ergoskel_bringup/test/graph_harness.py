@@ -45,13 +45,15 @@ def params_file_for_tests() -> str:
     machine's pauses.
 
     At a play rate of 0.25 the default 20 ms of bag time are 80 ms of wall time, which
-    a loaded machine can stall for; a trip would then (rightly) change the command. So
-    would a loop that stopped waiting for the drive (2 samples are 20 ms at 0.1x, and
+    a loaded machine can stall for; a trip would then (rightly) change the command. At
+    0.1x and 0.1 s (1 s of wall time) it still happened, on a 2-core machine at a load
+    average of 9, so the tests allow 0.3 s. So would a loop that stopped waiting for
+    the drive (2 samples are 20 ms at 0.1x, and
     the first samples after start-up can take far longer): the tests check the order.
     """
     share = get_package_share_directory('ergoskel_bringup')
     doc = yaml.safe_load(Path(share, 'config', 'ergoskel.yaml').read_text())
-    doc['safety']['ros__parameters']['stale_timeout_s'] = 0.1
+    doc['safety']['ros__parameters']['stale_timeout_s'] = 0.3
     for node in ('pid', 'safety'):
         doc[node]['ros__parameters']['loop_max_wait_samples'] = 1000
     out = Path(tempfile.mkdtemp(prefix='ergoskel_test_')) / 'params.yaml'
@@ -59,16 +61,19 @@ def params_file_for_tests() -> str:
     return str(out)
 
 
-def launch_graph(bag: Path, composed: str = 'true') -> LaunchDescription:
-    """The shipped launch file with a bag to play (``composed``: 'false' for one process per
-    node; 'true', the launch file's default, for one process), and ReadyToTest."""
+LAYOUTS = ('composed', 'split', 'processes')  # the launch file's, its default first
+
+
+def launch_graph(bag: Path, layout: str = 'composed', params_file: str | None = None
+                 ) -> LaunchDescription:
+    """The shipped launch file in ``layout`` with a bag to play, and ReadyToTest."""
     launch_file = os.path.join(get_package_share_directory('ergoskel_bringup'), 'launch',
                                'ergoskel.launch.py')
     return LaunchDescription([
         IncludeLaunchDescription(PythonLaunchDescriptionSource(launch_file), launch_arguments={
             'bag': str(bag), 'rate': str(RATE), 'play_delay': str(PLAY_DELAY_S),
-            'drain_s': '600', 'params_file': params_file_for_tests(),
-            'composed': composed}.items()),
+            'drain_s': '600', 'params_file': params_file or params_file_for_tests(),
+            'layout': layout}.items()),
         ReadyToTest(),
     ])
 

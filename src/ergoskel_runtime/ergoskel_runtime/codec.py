@@ -40,6 +40,15 @@ class FieldError(Exception):
     """A message does not have a field asked for, or not of a supported kind."""
 
 
+def _fields(obj) -> tuple[str, ...]:
+    """Field names of a message: a rosbags one (a dataclass) or an rclpy one (rosidl's
+    public ``get_fields_and_field_types``); none for anything else."""
+    names = getattr(obj, '__dataclass_fields__', None)
+    if names is None and hasattr(obj, 'get_fields_and_field_types'):
+        names = obj.get_fields_and_field_types()
+    return tuple(names or ())
+
+
 def _resolve(msg, path: str):
     """(object holding the leaf, leaf name, index or None, byte-array format or None)."""
     m = _PATH.match(path)
@@ -48,7 +57,7 @@ def _resolve(msg, path: str):
     *parents, leaf = m['attrs'].split('.')
     obj = msg
     for name in (*parents, leaf):
-        if name not in getattr(obj, '__dataclass_fields__', ()):
+        if name not in _fields(obj):
             raise FieldError(f'{path}: {type(obj).__name__} has no field {name}')
         parent, obj = obj, getattr(obj, name)
     index, fmt = m['index'], m['fmt']

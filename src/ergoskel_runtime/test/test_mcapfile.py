@@ -190,12 +190,21 @@ def test_a_damaged_chunk_is_named_with_its_time_range(written, tmp_path):
             f'{(chunks[1].message_end_time - t0) * 1e-9:.3f} s)') in text
 
 
-def test_no_crc_is_read_with_one_notice(written, caplog):
+def test_no_crc_is_read_with_one_notice(written):
     ref = written[1]
-    with caplog.at_level(logging.WARNING, logger='ergoskel'):
+    # A handler of its own on the logger: under colcon test on Jazzy, caplog's root
+    # handler did not see the record.
+    records = []
+    handler = logging.Handler(logging.WARNING)
+    handler.emit = records.append
+    log = logging.getLogger('ergoskel')
+    log.addHandler(handler)
+    try:
         got = read_topics(ref, [T.MOTOR_JOINT])
+    finally:
+        log.removeHandler(handler)
     assert got[T.MOTOR_JOINT.name]['stamp_ns'].size == N
-    (rec,) = caplog.records
+    (rec,) = records
     assert 'integrity cannot be checked' in rec.getMessage() and str(ref) in rec.getMessage()
 
 

@@ -32,6 +32,8 @@ from ergoskel_runtime.bagio import BagError, read_topics
 from ergoskel_runtime.graph import GraphParams, body_moment, estimate
 from ergoskel_runtime.replay import check_inputs
 
+from .agreement import agreement as bland_altman
+
 MOVING_RAD_S = 0.05
 PAD_S = 0.15
 TARGETS = {'r': 0.95, 'bias_nm': 10.0, 'loa_nm': 30.0, 'peak_percent': 10.0, 'peak_time_s': 0.15}
@@ -78,10 +80,7 @@ def agreement(bag: str, model: str, t_s, estimate, reference, torso_rate) -> Mom
     """The statistics of the module docstring; NaN samples dropped pairwise."""
     e, ref = np.asarray(estimate, dtype=float), np.asarray(reference, dtype=float)
     ok = np.isfinite(e) & np.isfinite(ref)
-    if np.count_nonzero(ok) < 3:
-        raise ValueError(f'{bag}: fewer than 3 samples with both a moment and a reference')
-    d = e[ok] - ref[ok]
-    bias, sd = float(np.mean(d)), float(np.std(d, ddof=1))
+    a = bland_altman(e, ref, bag, 'N.m')
     r = float(np.corrcoef(e[ok], ref[ok])[0, 1])
     ef, rf = np.where(ok, e, -np.inf), np.where(ok, ref, -np.inf)
     top = float(np.max(rf))
@@ -94,8 +93,8 @@ def agreement(bag: str, model: str, t_s, estimate, reference, torso_rate) -> Mom
         dt = float(t_s[i] - t_s[j])
         worst_pct = pct if abs(pct) > abs(worst_pct) else worst_pct
         worst_dt = dt if abs(dt) > abs(worst_dt) else worst_dt
-    return MomentAgreement(bag, model, int(np.count_nonzero(ok)), r, bias, bias - 1.96 * sd,
-                           bias + 1.96 * sd, worst_pct, worst_dt, float(np.max(ef)), top)
+    return MomentAgreement(bag, model, a.n, r, a.mean_diff, a.loa_low, a.loa_high, worst_pct,
+                           worst_dt, float(np.max(ef)), top)
 
 
 def trial(bag: str | Path, params: GraphParams) -> tuple[np.ndarray, np.ndarray, np.ndarray,

@@ -80,9 +80,11 @@ required_torque:
     trunk_mass_fraction: 0.578
     # one arm with hand / BW, Winter (2009) Table 4.1 (0.028 + 0.016 + 0.006) [1, range [0, 0.2]]
     arm_mass_fraction: 0.05
-    # trunk COM from the hip joint / hip-shoulder length (Winter Table 4.1, HAT) [1, range [0, 1]]
+    # where the trunk segment starts and turns by the torso flexion: the hip joint (hip: Winter's HAT, which includes the pelvis) or L5/S1 (l5s1: the segments above L5/S1 of de Leva or a body model); docs/dynamics.md [-]
+    trunk_base: hip
+    # trunk COM from the trunk base / base-shoulder length (Winter Table 4.1, HAT) [1, range [0, 1]]
     trunk_com_fraction: 0.626
-    # hip joint to shoulder / HT, the trunk segment (Winter Fig. 4.1: 0.818 - 0.530) [1, range [0.1, 0.5]]
+    # trunk base (the hip joint or L5/S1, trunk_base) to shoulder / HT, the trunk segment (Winter Fig. 4.1: 0.818 - 0.530, from the hip) [1, range [0.1, 0.5]]
     hip_shoulder_fraction: 0.288
     # L5/S1 above the hip joint / HT, pelvis upright (0.0975 m at 1.75 m; docs/dynamics.md) [1, range [0, 0.2]]
     l5s1_above_hip_fraction: 0.0557

@@ -56,7 +56,8 @@ def _geometry(p: rt.TorqueParams) -> dict:
             rc=p.trunk_com_fraction * length, rs=length, arm=p.arm_length_fraction * ht,
             m_t=p.trunk_mass_fraction * bw, m_a=2.0 * p.arm_mass_fraction * bw,
             inertia=p.trunk_mass_fraction * bw * (p.trunk_gyration_fraction * length) ** 2,
-            qy=p.l5s1_ahead_of_hip_fraction * ht, qz=p.l5s1_above_hip_fraction * ht)]
+            qy=p.l5s1_ahead_of_hip_fraction * ht, qz=p.l5s1_above_hip_fraction * ht,
+            base=p.trunk_base == 'l5s1')]
     return _GEOMETRY[1]
 
 
@@ -72,6 +73,22 @@ def _values(*xs):
     return [E.values(x) for x in xs]
 
 
+def _l5s1(th, w, wd, g, k):
+    """L5/S1 from the hip joint [m] and its acceleration [m/s^2], the pelvis tilted k theta."""
+    sp, cp = _sin_cos(k * th)
+    py, pz = g['qy'] * cp + g['qz'] * sp, -g['qy'] * sp + g['qz'] * cp
+    # d/dt (py, pz) = (pz, -py) k theta'
+    return py, pz, k * (pz * wd - py * k * w * w), -k * (py * wd + pz * k * w * w)
+
+
+def _base(th, w, wd, g, k):
+    """Where the trunk segment starts, from the hip joint [m], and its acceleration [m/s^2]:
+    the hip joint itself (Winter's HAT, pelvis included) or L5/S1 (a trunk above L5/S1)."""
+    if g['base']:
+        return _l5s1(th, w, wd, g, k)
+    return 0.0, 0.0, 0.0, 0.0
+
+
 def l5s1_moment_nm(theta, theta_dot, theta_ddot, hd_m, load_kg, hip_acc_z, p: rt.TorqueParams):
     """Net L5/S1 moment [N.m] (extension positive, both sides) of trunk, arms and load.
 
@@ -83,11 +100,12 @@ def l5s1_moment_nm(theta, theta_dot, theta_ddot, hd_m, load_kg, hip_acc_z, p: rt
     s, c = _sin_cos(th)
     # L5/S1 on the pelvis, from the hip. Its acceleration is not needed: with the bodies'
     # absolute accelerations, the moment about a moving point needs only where it is.
-    sp, cp = _sin_cos(p.pelvis_rotation_ratio * th)
-    py, pz = g['qy'] * cp + g['qz'] * sp, -g['qy'] * sp + g['qz'] * cp
+    py, pz = _l5s1(th, w, wd, g, p.pelvis_rotation_ratio)[:2]
+    by, bz, bay, baz = _base(th, w, wd, g, p.pelvis_rotation_ratio)
 
-    def point(r):  # position and acceleration of the point r up the trunk from the hip
-        return (r * s, r * c, r * (wd * c - w * w * s), r * (-wd * s - w * w * c) + ah)
+    def point(r):  # position and acceleration of the point r up the trunk from its base
+        return (by + r * s, bz + r * c, bay + r * (wd * c - w * w * s),
+                baz + r * (-wd * s - w * w * c) + ah)
 
     def moment(m, y, z, ay, az):
         return m * ((y - py) * (az + G) - (z - pz) * ay)
@@ -106,9 +124,19 @@ def hip_acceleration(theta, theta_dot, theta_ddot, rise_n, load_kg, p: rt.Torque
     th, w, wd, rise, m_l = _values(theta, theta_dot, theta_ddot, rise_n, load_kg)
     g = _geometry(p)
     s, c = _sin_cos(th)
-    rel = -(wd * s + w * w * c) * (g['m_t'] * g['rc'] + (g['m_a'] + m_l) * g['rs'])
-    moving = g['m_t'] + g['m_a'] + m_l + p.legs_moving_fraction * p.body_mass_kg
+    up = g['m_t'] + g['m_a'] + m_l
+    rel = (-(wd * s + w * w * c) * (g['m_t'] * g['rc'] + (g['m_a'] + m_l) * g['rs'])
+           + up * _base(th, w, wd, g, p.pelvis_rotation_ratio)[3])
+    moving = up + p.legs_moving_fraction * p.body_mass_kg
     return (rise - m_l * G - rel) / moving
+
+
+def hand_acceleration_z(theta, theta_dot, theta_ddot, hip_acc_z, p: rt.TorqueParams):
+    """The shoulder's, so the hands' and the load's, vertical acceleration [m/s^2]."""
+    th, w, wd, ah = _values(theta, theta_dot, theta_ddot, hip_acc_z)
+    g = _geometry(p)
+    s, c = _sin_cos(th)
+    return g['rs'] * -(wd * s + w * w * c) + _base(th, w, wd, g, p.pelvis_rotation_ratio)[3] + ah
 
 
 def body_vertical_n(theta, theta_dot, theta_ddot, thigh, thigh_dot, thigh_ddot,
@@ -128,8 +156,11 @@ def body_vertical_n(theta, theta_dot, theta_ddot, thigh, thigh_dot, thigh_ddot,
     sb, cb = _sin_cos(be)
     a_hip = -p.thigh_length_fraction * p.height_m * (bwd * sb + bw * bw * cb)
     rel = -(wd * s + w * w * c)
+    base = _base(th, w, wd, g, p.pelvis_rotation_ratio)[3]
     moving = g['m_t'] + g['m_a'] + p.legs_moving_fraction * p.body_mass_kg
-    return moving * a_hip + rel * (g['m_t'] * g['rc'] + g['m_a'] * g['rs']), g['rs'] * rel + a_hip
+    body = (moving * a_hip + rel * (g['m_t'] * g['rc'] + g['m_a'] * g['rs'])
+            + (g['m_t'] + g['m_a']) * base)
+    return body, g['rs'] * rel + base + a_hip
 
 
 @dataclasses.dataclass
@@ -191,8 +222,7 @@ class BodyMoment:
             a0_raw = 0.0
         a0 = self.base.step(a0_raw, dt if dt > 0.0 else 1.0, p.force_filter_s)
         m = float(l5s1_moment_nm(theta, theta_dot, wd, hd_m, mass, a0, p))
-        rs = p.hip_shoulder_fraction * p.height_m
-        a_hand = rs * (-wd * math.sin(theta) - theta_dot ** 2 * math.cos(theta)) + a0
+        a_hand = float(hand_acceleration_z(theta, theta_dot, wd, a0, p))
         return Sample(max(0.5 * m, 0.0), mass, int(state), a_hand, m)
 
 

@@ -42,6 +42,7 @@ from ergoskel_common.params import param
 
 G_M_PER_S2 = 9.81  # the seed's g
 MODELS = ('static', 'dynamic')
+TRUNK_BASES = ('hip', 'l5s1')
 LOAD_MODES = ('estimated', 'fixed')
 SEED_MODEL = {'model': 'static', 'load_mode': 'fixed'}  # the seed's tau_1: Eq. 2, W throughout
 
@@ -117,12 +118,18 @@ class TorqueParams:
     arm_mass_fraction: float = param(
         0.05, unit='1', low=0.0, high=0.2,
         doc='one arm with hand / BW, Winter (2009) Table 4.1 (0.028 + 0.016 + 0.006)')
+    trunk_base: str = param(
+        'hip', unit='-',
+        doc='where the trunk segment starts and turns by the torso flexion: the hip joint '
+            '(hip: Winter\'s HAT, which includes the pelvis) or L5/S1 (l5s1: the segments '
+            'above L5/S1 of de Leva or a body model); docs/dynamics.md')
     trunk_com_fraction: float = param(
         0.626, unit='1', low=0.0, high=1.0,
-        doc='trunk COM from the hip joint / hip-shoulder length (Winter Table 4.1, HAT)')
+        doc='trunk COM from the trunk base / base-shoulder length (Winter Table 4.1, HAT)')
     hip_shoulder_fraction: float = param(
         0.288, unit='1', low=0.1, high=0.5,
-        doc='hip joint to shoulder / HT, the trunk segment (Winter Fig. 4.1: 0.818 - 0.530)')
+        doc='trunk base (the hip joint or L5/S1, trunk_base) to shoulder / HT, the trunk '
+            'segment (Winter Fig. 4.1: 0.818 - 0.530, from the hip)')
     l5s1_above_hip_fraction: float = param(
         0.0557, unit='1', low=0.0, high=0.2,
         doc='L5/S1 above the hip joint / HT, pelvis upright (0.0975 m at 1.75 m; '
@@ -172,6 +179,9 @@ class TorqueParams:
     def check(self) -> str | None:
         if self.model not in MODELS:
             return f'model must be one of {", ".join(MODELS)}, got {self.model!r}'
+        if self.trunk_base not in TRUNK_BASES:
+            return (f'trunk_base must be one of {", ".join(TRUNK_BASES)}, '
+                    f'got {self.trunk_base!r}')
         if self.load_mode not in LOAD_MODES:
             return f'load_mode must be one of {", ".join(LOAD_MODES)}, got {self.load_mode!r}'
         if self.load_off_kg >= self.load_on_kg:

@@ -1,5 +1,6 @@
 """The Newton-Euler L5/S1 moment: by hand when still, and against finite differences moving."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -125,3 +126,81 @@ def test_body_vertical_force_matches_finite_differences_of_the_same_bodies():
     assert np.max(np.abs(want)) > 100.0  # a movement the sole force feels
     # Still: nothing, whatever the pose.
     assert dynamics.body_vertical_n(1.2, 0.0, 0.0, 0.4, 0.0, 0.0, P) == (0.0, 0.0)
+
+
+# A trunk above L5/S1 (trunk_base: l5s1), the numbers of docs/dynamics.md's real subject:
+# 81.7 kg, 1.73 m, 28.35 kg trunk 0.2806 m up a 0.3354 m L5/S1-shoulder line, L5/S1
+# 0.0973 m above and 0.0291 m behind the hip joint.
+ON_L5 = build(rt.TorqueParams, {
+    'body_mass_kg': 81.7, 'height_m': 1.73, 'trunk_base': 'l5s1', 'trunk_mass_fraction': 0.347,
+    'trunk_com_fraction': 0.8367, 'hip_shoulder_fraction': 0.19389,
+    'trunk_gyration_fraction': 0.5043, 'arm_mass_fraction': 0.0, 'arm_length_fraction': 0.351,
+    'arm_com_fraction': 0.465,
+    'l5s1_above_hip_fraction': 0.0563, 'l5s1_ahead_of_hip_fraction': -0.0168})
+
+
+def test_a_trunk_on_l5s1_by_hand():
+    m_t = 0.347 * 81.7                       # 28.35 kg
+    on_hip = dataclasses.replace(ON_L5, trunk_base='hip')
+    # Upright, empty hands: a trunk turning on L5/S1 stands over it, no moment; one on the
+    # hip joint stands 0.0291 m ahead of L5/S1: 28.35 kg g 0.0291 m = 8.1 N.m, the offset
+    # the real lifts showed (docs/dynamics.md, "The model high with a box").
+    assert dynamics.l5s1_moment_nm(0.0, 0.0, 0.0, 0.2, 0.0, 0.0, ON_L5) == pytest.approx(0.0,
+                                                                                      abs=1e-12)
+    assert dynamics.l5s1_moment_nm(0.0, 0.0, 0.0, 0.2, 0.0, 0.0, on_hip) == pytest.approx(
+        m_t * G * 0.0168 * 1.73, rel=1e-9)
+    assert m_t * G * 0.0168 * 1.73 == pytest.approx(8.08, abs=0.01)
+    # Horizontal: the COM is its 0.2806 m ahead of L5/S1 whatever the pelvis does.
+    assert dynamics.l5s1_moment_nm(math.pi / 2, 0.0, 0.0, 0.2, 0.0, 0.0, ON_L5) == \
+        pytest.approx(m_t * G * 0.8367 * 0.19389 * 1.73, rel=1e-9)
+
+
+def test_a_trunk_on_l5s1_moving_matches_finite_differences():
+    # L5/S1 rides the pelvis (0.6 theta about the hip), the trunk turns on it by theta: the
+    # moment, the hands' vertical acceleration, the hip's from the sole force and the body's
+    # vertical force, all against numerical differentiation of the same positions.
+    p = dataclasses.replace(ON_L5, arm_mass_fraction=0.0514)
+    dt = 1e-4
+    t = np.arange(0.0, 1.2, dt)
+    th = 0.7 + 0.5 * np.sin(4.0 * t)
+    be = 0.6 + 0.4 * np.sin(3.0 * t)          # the thigh from vertical: the hip rises and falls
+    ht, bw = 1.73, 81.7
+    hip_z = 0.245 * ht * np.cos(be)
+    d = np.gradient
+
+    def acc(x):
+        return d(d(x, dt, axis=0), dt, axis=0)
+
+    ph = 0.6 * th
+    qy, qz = -0.0168 * ht, 0.0563 * ht
+    l5 = np.stack([qy * np.cos(ph) + qz * np.sin(ph), -qy * np.sin(ph) + qz * np.cos(ph) + hip_z],
+                  -1)
+    up = np.stack([np.sin(th), np.cos(th)], -1)
+    length = 0.19389 * ht
+    trunk, shoulder = l5 + 0.8367 * length * up, l5 + length * up
+    hd, m_l, arm = 0.3, 8.0, 0.351 * ht
+    hand = np.stack([l5[:, 0] + hd, shoulder[:, 1] - arm], -1)
+    arm_com = np.stack([0.535 * shoulder[:, 0] + 0.465 * hand[:, 0],
+                        shoulder[:, 1] - 0.465 * arm], -1)
+    m_t, m_a = 0.347 * bw, 2 * 0.0514 * bw
+    want = -m_t * (0.5043 * length) ** 2 * acc(th)
+    for m, com in ((m_t, trunk), (m_a, arm_com), (m_l, hand)):
+        a = acc(com)
+        if m is not m_t:  # the model moves arms and hands horizontally with the shoulder
+            a[:, 0] = acc(shoulder[:, 0])
+        r = com - l5
+        want = want + m * (r[:, 0] * (a[:, 1] + G) - r[:, 1] * a[:, 0])
+    w, wd, ah = d(th, dt), acc(th), acc(hip_z)
+    inner = slice(100, -100)
+    got = dynamics.l5s1_moment_nm(th, w, wd, hd, m_l, ah, p)
+    np.testing.assert_allclose(got[inner], want[inner], rtol=0, atol=2e-3)
+    np.testing.assert_allclose(dynamics.hand_acceleration_z(th, w, wd, ah, p)[inner],
+                               acc(shoulder[:, 1])[inner], rtol=0, atol=1e-5)
+    legs = 0.113 * bw
+    body = m_t * acc(trunk[:, 1]) + m_a * acc(shoulder[:, 1]) + legs * acc(hip_z)
+    rise = body + m_l * (acc(shoulder[:, 1]) + G)      # the sole force over standing
+    np.testing.assert_allclose(dynamics.hip_acceleration(th, w, wd, rise, m_l, p)[inner],
+                               ah[inner], rtol=0, atol=1e-6)
+    got_body, hands = dynamics.body_vertical_n(th, w, wd, be, d(be, dt), acc(be), p)
+    np.testing.assert_allclose(got_body[inner], body[inner], rtol=0, atol=1e-3)
+    np.testing.assert_allclose(hands[inner], acc(shoulder[:, 1])[inner], rtol=0, atol=1e-5)

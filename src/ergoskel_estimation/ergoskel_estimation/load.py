@@ -179,7 +179,12 @@ class LoadEstimator:
             else:
                 self.state, self.mass_kg = LoadState.NO_LOAD, 0.0
         elif not self._read_still:
-            # Taken while moving: follow the moving read until a still one comes.
+            # Taken while moving: follow the moving read until a still one comes. Leaving
+            # the bottom of the bend is the lift-off: as after a still grasp, a read below
+            # load_on_kg there was no load (else a false grasp, set down, would bar the real one).
             self.mass_kg = moved
             if not at_grasp:
-                self.state = LoadState.HOLDING
+                if moved >= p.load_on_kg:
+                    self.state = LoadState.HOLDING
+                else:
+                    self.state, self.mass_kg = LoadState.NO_LOAD, 0.0

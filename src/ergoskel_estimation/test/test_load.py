@@ -96,6 +96,28 @@ def test_a_grasp_while_moving_reads_the_load_and_a_set_down_drops_it():
     assert state == LoadState.LIFTING and mass == pytest.approx(5.0, abs=0.01)
 
 
+
+def test_a_moving_read_below_load_on_when_the_bend_is_left_was_no_load():
+    # Real lift 3 (docs/dynamics.md): at the bottom of the bend, before the hands reach the
+    # box, what B misses reads just over load_on_kg; the torso then goes on deeper. As after
+    # a still grasp, a read under load_on_kg there is no load, so the real grasp later in
+    # the same bend is taken (it was read as a load carried and set down, which bars it).
+    est = stood()
+    bottom = math.radians(80)
+    feed(est, 0.2, W0 / 2, bottom, rate=0.5)
+    # Slow but not still (1 rad/s^2): 1.5 kg unexplained, then 0.8 kg.
+    mass, state = feed(est, 0.5, (W0 + 1.5 * 9.81) / 2, bottom - 0.02, rate=0.05, acc=1.0)
+    assert state == LoadState.LIFTING and mass == pytest.approx(1.5, abs=0.1)
+    mass, state = feed(est, 0.5, (W0 + 0.8 * 9.81) / 2, bottom - 0.02, rate=0.05, acc=1.0)
+    assert state == LoadState.LIFTING and mass == pytest.approx(0.8, abs=0.05)
+    # Deeper (0.3 rad/s): the bottom is left with 0.8 kg < load_on_kg: no load.
+    assert feed(est, 0.1, (W0 + 0.8 * 9.81) / 2, bottom + 0.1, rate=0.3) == \
+        (0.0, LoadState.NO_LOAD)
+    feed(est, 0.5, W0 / 2, bottom + 0.08, rate=-0.05, acc=1.0)
+    # The hands take 15 kg turning back: read, as in any bend.
+    mass, state = feed(est, 1.0, (W0 + 15 * 9.81) / 2, bottom + 0.05, rate=-0.2)
+    assert state == LoadState.LIFTING and mass == pytest.approx(15.0, abs=0.01)
+
 def test_standing_weight_from_calibration_and_fixed_override():
     p = build(rt.TorqueParams, {'standing_weight_n': W0})
     est = LoadEstimator()  # no quiet stance needed

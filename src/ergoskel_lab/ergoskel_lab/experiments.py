@@ -29,8 +29,8 @@ from ergoskel_estimation.required_torque import SEED_MODEL
 from ergoskel_runtime.bagio import atomic_dir
 from ergoskel_runtime.graph import GraphParams, run
 from ergoskel_runtime.replay import at_bag_rate
-from ergoskel_runtime.report import pyplot, save_png, strict_numbers, summarize, time_s, \
-    torque_figure
+from ergoskel_runtime.report import png_bytes, pyplot, save_png, strict_numbers, summarize, \
+    time_s, torque_figure
 from ergoskel_runtime.sweep import Runner, trial_inputs
 
 ASSISTS = (25.0, 50.0, 75.0, 100.0)
@@ -113,9 +113,7 @@ def draw_png(task: tuple) -> bytes:
     """One figure of :func:`_figures`, drawn wherever the runner sends it, as PNG bytes: the
     caller writes every file, so the output folder is written whole or not at all."""
     draw, args = task
-    buf = io.BytesIO()
-    draw(*args, buf)
-    return buf.getvalue()
+    return png_bytes(draw, *args)
 
 
 def _figures(runs: dict[str, dict], rows: list[Row], model: str) -> list[tuple[str, tuple]]:

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import contextlib
-import io
 import json
 import math
 import multiprocessing
-import threading
+from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -18,7 +17,7 @@ from ergoskel_common.params import ParamError
 from . import topics as T
 from .bagio import BagError, Progress, atomic_dir, read_topics, write_bag
 from .graph import GraphParams, output_streams, run
-from .report import FIGURES, diagnostics, strict_numbers, summarize
+from .report import FIGURES, diagnostics, png_bytes, pyplot, strict_numbers, summarize
 
 
 def check_inputs(bag: Path, inputs: dict) -> float:
@@ -88,101 +87,17 @@ def input_provenance(bag: Path) -> str | None:
         return None
 
 
-def _draw_when_sent(figure, data, result) -> None:
-    """In a forked process: build and prime ``figure`` now, draw the signals that come on
-    ``data``, send (True, its PNG bytes) or (False, the exception) on ``result``."""
-    try:
-        drawing = figure()
-        drawing.prime()
-        sig = data.recv()
-        answer = True, drawing.save(sig, io.BytesIO()).getvalue()
-    except EOFError:
-        return   # the replay stopped before its graph ran through: nothing to draw
-    except Exception as e:  # noqa: BLE001 - raised again in the replay's own process
-        answer = False, e
-    with contextlib.suppress(OSError):   # the replay may have stopped meanwhile
-        result.send(answer)
-
-
-class _Forked:
-    """One figure in a forked process of its own, built and primed (most of its cost) while
-    this process runs the graph; :meth:`draw` sends it the signals it draws. Only the
-    replay's own process writes files, so its output is whole or absent."""
-
-    def __init__(self, figure) -> None:
-        ctx = multiprocessing.get_context('fork')
-        self.figure = figure
-        self._answered = False
-        data, self._data = ctx.Pipe(duplex=False)
-        self._result, result = ctx.Pipe(duplex=False)
-        self._proc = ctx.Process(target=_draw_when_sent, args=(figure, data, result),
-                                 daemon=True)
-        self._proc.start()
-        data.close()
-        result.close()
-
-    def draw(self, sig: dict) -> None:
-        """Sent from a thread: a pipe holds 64 KiB, and this process writes the bag while
-        the figure finishes priming, rather than wait for it to read."""
-        threading.Thread(target=self._send, args=({k: sig[k] for k in self.figure.signals},),
-                         daemon=True).start()
-
-    def _send(self, sig: dict) -> None:
-        with contextlib.suppress(OSError):   # it ended before the data came: png() says how
-            self._data.send(sig)
-
-    def png(self) -> bytes:
-        try:
-            ok, value = self._result.recv()
-            self._answered = True
-        except EOFError:
-            self._proc.join()
-            raise RuntimeError(f'the process drawing {self.figure.name} ended '
-                               f'(exit code {self._proc.exitcode}) without drawing it') from None
-        if not ok:
-            raise value
-        return value
-
-    def close(self) -> None:
-        """Stopped whatever it is doing if it has not answered: its figure is not wanted then,
-        and it may never see its pipe end (a sibling forked later holds a copy)."""
-        if not self._answered:
-            self._proc.terminate()
-        self._proc.join()
-        self._data.close()
-        self._result.close()
-
-
-class _Here:
-    """One figure drawn in this process, when its result is asked for: where fork is not
-    offered (spawning a process would cost more than the figure)."""
-
-    def __init__(self, figure) -> None:
-        self.figure = figure
-
-    def draw(self, sig: dict) -> None:
-        self._sig = sig
-
-    def png(self) -> bytes:
-        return self.figure().save(self._sig, io.BytesIO()).getvalue()
-
-    def close(self) -> None:
-        pass
-
-
 @contextlib.contextmanager
-def _drawers(with_figures: bool):
-    """A drawer per figure of :data:`FIGURES`: each in a forked process of its own."""
-    if not with_figures:
-        yield []
+def _beside():
+    """A pool forked from this one with a process per figure, matplotlib imported in each as
+    it starts; threads where fork is not offered (matplotlib's Agg is fine off-thread)."""
+    if 'fork' not in multiprocessing.get_all_start_methods():
+        with ThreadPoolExecutor(max_workers=len(FIGURES)) as pool:
+            yield pool
         return
-    forked = 'fork' in multiprocessing.get_all_start_methods()
-    drawers = [(_Forked if forked else _Here)(figure) for figure in FIGURES]
-    try:
-        yield drawers
-    finally:
-        for d in drawers:
-            d.close()
+    with ProcessPoolExecutor(max_workers=len(FIGURES), initializer=pyplot,
+                             mp_context=multiprocessing.get_context('fork')) as pool:
+        yield pool
 
 
 def input_gaps(inputs: dict, dt_s: float) -> list[dict]:
@@ -215,10 +130,13 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         inputs = read_topics(bag, T.REQUIRED_INPUTS, progress)
         dt_s = check_inputs(bag, inputs)
         params = at_bag_rate(params, bag, dt_s)
-        # Each figure builds itself in a process of its own while this one runs the graph,
-        # then draws while this one writes the bag. Started once the bag is known good, so a
-        # refused bag is not kept waiting for them.
-        drawers = stack.enter_context(_drawers(with_figures))
+        # Each figure renders in a process of its own while this one writes the bag, and comes
+        # back as PNG bytes: only this process writes, so the output is whole or absent. They
+        # import matplotlib while this one runs the graph. Started once the bag is known good,
+        # so a refused bag is not kept waiting for that import.
+        pool = stack.enter_context(_beside()) if with_figures else None
+        if pool is not None:
+            pool.submit(int)   # starts the workers (all at once, under fork) now
         sensed, schedule = inject(inputs, faults, params)
         sig = run(sensed, params, schedule, plant_joints=inputs[T.JOINT_STATES.name])
         if sig['stamp_ns'].size == 0:
@@ -228,14 +146,15 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         summary['faults_injected'] = [f.text for f in faults]
         summary['input_provenance'] = input_provenance(bag)
         with atomic_dir(out) as tmp:
-            for d in drawers:
-                d.draw(sig)
+            drawn = [pool.submit(png_bytes, draw, {k: sig[k] for k in names})
+                     for _, draw, names in FIGURES] if pool is not None else []
             summary['messages_written'] = write_bag(tmp / 'bag', sig['stamp_ns'],
                                                     output_streams(sig, params),
                                                     diagnostics(sig), progress)
-            for d in drawers:
-                (tmp / d.figure.name).write_bytes(d.png())
-            summary['figures'] = [d.figure.name for d in drawers]
+            summary['figures'] = []
+            for (name, _, _), png in zip(FIGURES, drawn):
+                (tmp / name).write_bytes(png.result())
+                summary['figures'].append(name)
             summary['input_bag'] = str(bag)
             # allow_nan=False: bare NaN is not JSON; strict_numbers() has made every such one null.
             (tmp / 'summary.json').write_text(json.dumps(summary, indent=2, allow_nan=False)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 
@@ -171,7 +172,7 @@ def _safety_line(s: dict) -> str:
 
 def figures(sig: dict, out_dir: Path) -> list[Path]:
     """Every figure of :data:`FIGURES`, one after another in this process."""
-    return [figure().save(sig, out_dir / figure.name) for figure in FIGURES]
+    return [draw(sig, out_dir / name) for name, draw, _ in FIGURES]
 
 
 def pyplot():
@@ -198,6 +199,14 @@ def _axes(plt, rows: int):
     return fig, ax
 
 
+def png_bytes(draw, *args) -> bytes:
+    """What ``draw(*args, file)`` writes, as PNG bytes: drawn in whatever process, written by
+    the caller alone, so that an output folder is whole or absent."""
+    buf = io.BytesIO()
+    draw(*args, buf)
+    return buf.getvalue()
+
+
 def save_png(fig, path) -> None:
     """``fig`` as PNG to a path or a binary file, then closed. Fast compression: zlib's
     default level would double the time a figure takes."""
@@ -216,128 +225,69 @@ def _save(fig, path: Path) -> None:
     save_png(fig, path)
 
 
-class _Stacked:
-    """Four panels sharing time, built empty; :meth:`save` draws a run into them.
-
-    Built apart from the data because the axes, ticks and text are most of a figure's
-    cost: a replay builds and draws each figure once empty (:meth:`prime`) in a process
-    of its own while the graph runs. A primed figure saves the same bytes as a fresh one.
-    """
-
-    name: str
-    signals: tuple[str, ...]   # what :meth:`save` reads: all a drawing process is sent
-
-    def __init__(self) -> None:
-        self.fig, self.ax = _axes(pyplot(), 4)
-
-    def prime(self) -> None:
-        """Draw once empty, so that the ticks and text exist before the data come."""
-        self.fig.canvas.draw()
-
-    def save(self, sig: dict, path) -> Path:
-        """``sig`` drawn and written as PNG to ``path`` (a path or a binary file)."""
-        self._draw(sig, time_s(sig))
-        for a in self.ax:
-            a.relim()
-            a.autoscale_view()
-        _save(self.fig, path)
-        return path
-
-    def _draw(self, sig: dict, t: np.ndarray) -> None:
-        raise NotImplementedError
-
-
-class TorqueFigure(_Stacked):
+def torque_figure(sig: dict, path: Path) -> Path:
     """Torque, torque error, current and speed against time, as the seed's Figure 27."""
-
-    name = 'torque_current_speed.png'
-    signals = ('stamp_ns', 'body_torque_nm', 'spring_torque_nm', 'command_torque_nm',
-               'joint_torque_nm', 'current_a', 'current_cmd_a', 'safety_state',
-               'motor_speed_rad_s')
-
-    def __init__(self) -> None:
-        super().__init__()
-        ax = self.ax
-        self.torque = [ax[0].plot([], [], label='required, tau_1', lw=1)[0],
-                       ax[0].plot([], [], label='spring, tau_2', lw=1)[0],
-                       ax[0].plot([], [], label='motor command, tau*', lw=1.5)[0],
-                       ax[0].plot([], [], '--', label='motor delivered', lw=1)[0]]
-        ax[0].set_ylabel('torque [N.m]')
-        ax[0].legend(loc='upper right', fontsize=8)
-        self.error, = ax[1].plot([], [], lw=1)
-        ax[1].set_ylabel('torque error [N.m]')
-        self.current = [ax[2].plot([], [], lw=1, label='armature')[0],
-                        ax[2].plot([], [], '--', lw=1, label='PID command')[0]]
-        ax[2].set_ylabel('current [A]')
-        self.current_legend = ax[2].legend(loc='upper right', fontsize=8)
-        self.speed, = ax[3].plot([], [], lw=1)
-        ax[3].set_ylabel('motor speed [rad/s]')
-        ax[3].set_xlabel('time [s]')
-        self.fig.suptitle('Torque, torque error, current and speed (cf. seed Figure 27)')
-
-    def _draw(self, sig: dict, t: np.ndarray) -> None:
-        for line, key in zip(self.torque, ('body_torque_nm', 'spring_torque_nm',
-                                           'command_torque_nm', 'joint_torque_nm')):
-            line.set_data(t, sig[key])
-        self.error.set_data(t, sig['command_torque_nm'] - sig['joint_torque_nm'])
-        self.current[0].set_data(t, sig['current_a'])
-        self.current[1].set_data(t, sig['current_cmd_a'])
-        self.speed.set_data(t, sig['motor_speed_rad_s'])
-        stopped = sig['safety_state'] != ARMED
-        if np.any(stopped):
-            ax = self.ax[2]
-            ax.fill_between(t, 0, 1, where=stopped, transform=ax.get_xaxis_transform(),
-                            color='tab:red', alpha=0.15, label='supervisor stopped')
-            self.current_legend.remove()
-            ax.legend(loc='upper right', fontsize=8)
+    plt = pyplot()
+    t = time_s(sig)
+    fig, ax = _axes(plt, 4)
+    ax[0].plot(t, sig['body_torque_nm'], label='required, tau_1', lw=1)
+    ax[0].plot(t, sig['spring_torque_nm'], label='spring, tau_2', lw=1)
+    ax[0].plot(t, sig['command_torque_nm'], label='motor command, tau*', lw=1.5)
+    ax[0].plot(t, sig['joint_torque_nm'], '--', label='motor delivered', lw=1)
+    ax[0].set_ylabel('torque [N.m]')
+    ax[0].legend(loc='upper right', fontsize=8)
+    ax[1].plot(t, sig['command_torque_nm'] - sig['joint_torque_nm'], lw=1)
+    ax[1].set_ylabel('torque error [N.m]')
+    ax[2].plot(t, sig['current_a'], lw=1, label='armature')
+    ax[2].plot(t, sig['current_cmd_a'], '--', lw=1, label='PID command')
+    stopped = sig['safety_state'] != ARMED
+    if np.any(stopped):
+        ax[2].fill_between(t, 0, 1, where=stopped, transform=ax[2].get_xaxis_transform(),
+                           color='tab:red', alpha=0.15, label='supervisor stopped')
+    ax[2].set_ylabel('current [A]')
+    ax[2].legend(loc='upper right', fontsize=8)
+    ax[3].plot(t, sig['motor_speed_rad_s'], lw=1)
+    ax[3].set_ylabel('motor speed [rad/s]')
+    ax[3].set_xlabel('time [s]')
+    fig.suptitle('Torque, torque error, current and speed (cf. seed Figure 27)')
+    _save(fig, path)
+    return path
 
 
-class EstimationFigure(_Stacked):
+def estimation_figure(sig: dict, path: Path) -> Path:
     """Angles, insole forces, COP and HD, and BCF against time."""
-
-    name = 'estimation.png'
-    signals = ('stamp_ns', 'torso_flexion_rad', 'hip_flexion_rad', 'force_n', 'total_force_n',
-               'cop_m', 'hd_m', 'bcf_n', 'bcf_assisted_n')
-
-    def __init__(self) -> None:
-        super().__init__()
-        ax = self.ax
-        self.angles = [ax[0].plot([], [], label='torso flexion', lw=1)[0],
-                       ax[0].plot([], [], label='hip flexion', lw=1)[0]]
-        ax[0].set_ylabel('angle [deg]')
-        ax[0].legend(loc='upper right', fontsize=8)
-        self.forces = [ax[1].plot([], [], lw=1)[0] for _ in range(4)]
-        self.total, = ax[1].plot([], [], 'k', lw=1.2)
-        ax[1].set_ylabel('insole force [N]')
-        ax[1].legend(['FFS 1', 'FFS 2', 'FFS 3', 'FFS 4', 'total + offset'], fontsize=8,
-                     loc='upper right')
-        self.mm = [ax[2].plot([], [], lw=1, label='COP along sole')[0],
-                   ax[2].plot([], [], lw=1, label='HD (predicted)')[0]]
-        ax[2].set_ylabel('[mm]')
-        ax[2].legend(loc='upper right', fontsize=8)
-        self.bcf = [ax[3].plot([], [], lw=1, label='unassisted')[0],
-                    ax[3].plot([], [], lw=1, label='with device')[0]]
-        ax[3].set_ylabel('BCF [N]')
-        ax[3].set_xlabel('time [s]')
-        ax[3].legend(loc='upper right', fontsize=8)
-        self.fig.suptitle('Estimation inputs and back compressive force')
-
-    def _draw(self, sig: dict, t: np.ndarray) -> None:
-        self.angles[0].set_data(t, np.degrees(sig['torso_flexion_rad']))
-        self.angles[1].set_data(t, np.degrees(sig['hip_flexion_rad']))
-        for k, line in enumerate(self.forces):
-            line.set_data(t, sig['force_n'][:, k])
-        self.total.set_data(t, sig['total_force_n'])
-        self.mm[0].set_data(t, 1000 * sig['cop_m'])
-        self.mm[1].set_data(t, 1000 * sig['hd_m'])
-        self.bcf[0].set_data(t, sig['bcf_n'])
-        self.bcf[1].set_data(t, sig['bcf_assisted_n'])
+    plt = pyplot()
+    t = time_s(sig)
+    fig, ax = _axes(plt, 4)
+    ax[0].plot(t, np.degrees(sig['torso_flexion_rad']), label='torso flexion', lw=1)
+    ax[0].plot(t, np.degrees(sig['hip_flexion_rad']), label='hip flexion', lw=1)
+    ax[0].set_ylabel('angle [deg]')
+    ax[0].legend(loc='upper right', fontsize=8)
+    ax[1].plot(t, sig['force_n'], lw=1)
+    ax[1].plot(t, sig['total_force_n'], 'k', lw=1.2)
+    ax[1].set_ylabel('insole force [N]')
+    ax[1].legend(['FFS 1', 'FFS 2', 'FFS 3', 'FFS 4', 'total + offset'], fontsize=8,
+                 loc='upper right')
+    ax[2].plot(t, 1000 * sig['cop_m'], lw=1, label='COP along sole')
+    ax[2].plot(t, 1000 * sig['hd_m'], lw=1, label='HD (predicted)')
+    ax[2].set_ylabel('[mm]')
+    ax[2].legend(loc='upper right', fontsize=8)
+    ax[3].plot(t, sig['bcf_n'], lw=1, label='unassisted')
+    ax[3].plot(t, sig['bcf_assisted_n'], lw=1, label='with device')
+    ax[3].set_ylabel('BCF [N]')
+    ax[3].set_xlabel('time [s]')
+    ax[3].legend(loc='upper right', fontsize=8)
+    fig.suptitle('Estimation inputs and back compressive force')
+    _save(fig, path)
+    return path
 
 
-def torque_figure(sig: dict, path) -> Path:
-    """:class:`TorqueFigure` of ``sig`` written to ``path``."""
-    return TorqueFigure().save(sig, path)
-
-
-# The replay's figures: each can render in a process of its own.
-FIGURES = (TorqueFigure, EstimationFigure)
+# (file name, function, the signals it draws): each figure can render in a process of its own.
+FIGURES = (
+    ('torque_current_speed.png', torque_figure,
+     ('stamp_ns', 'body_torque_nm', 'spring_torque_nm', 'command_torque_nm', 'joint_torque_nm',
+      'current_a', 'current_cmd_a', 'safety_state', 'motor_speed_rad_s')),
+    ('estimation.png', estimation_figure,
+     ('stamp_ns', 'torso_flexion_rad', 'hip_flexion_rad', 'force_n', 'total_force_n', 'cop_m',
+      'hd_m', 'bcf_n', 'bcf_assisted_n')),
+)

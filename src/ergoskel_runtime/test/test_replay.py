@@ -1,10 +1,7 @@
 """The embedded replay on the bundled stoop bag: the closed loop behaves as the physics says."""
 
-import io
 import json
 import math
-import os
-import threading
 
 import numpy as np
 import pytest
@@ -16,7 +13,6 @@ from ergoskel_runtime import replay as replay_module
 from ergoskel_runtime import report
 from ergoskel_runtime import topics as T
 from ergoskel_runtime.bagio import read_topics
-from ergoskel_runtime.replay import replay_signals
 from ergoskel_trials.synth import LiftSpec, simulate
 
 
@@ -128,60 +124,15 @@ def test_summary_and_figures_written(out):
         ['bag', 'summary.json', *summary['figures']])
 
 
-def test_figures_drawn_beside_the_graph_are_the_serial_ones_byte_for_byte(stoop_bag, tmp_path):
-    """Each figure is built and drawn empty in a forked process before the data come; the
-    file must be the one a fresh figure draws in this process."""
-    summary, sig, _ = replay_signals(stoop_bag, tmp_path / 'o')
-    assert summary['figures'] == [f.name for f in report.FIGURES]
-    for figure in report.FIGURES:
-        fresh = io.BytesIO()
-        figure().save(sig, fresh)
-        assert (tmp_path / 'o' / figure.name).read_bytes() == fresh.getvalue()
+def _fails(sig, path):
+    raise ValueError('cannot draw this')
 
 
-class _Fails(report.TorqueFigure):
-    name = 'fails.png'
-
-    def _draw(self, sig, t):
-        raise ValueError('cannot draw this')
-
-
-class _Dies(report.TorqueFigure):
-    name = 'dies.png'
-
-    def prime(self):
-        os._exit(3)
-
-
-@pytest.mark.parametrize('figure, error', [(_Fails, 'cannot draw this'),
-                                           (_Dies, r'dies\.png ended \(exit code 3\)')])
-def test_a_figure_that_fails_fails_the_replay_and_writes_nothing(figure, error, stoop_bag,
-                                                                  tmp_path, monkeypatch):
-    monkeypatch.setattr(replay_module, 'FIGURES', (report.EstimationFigure, figure))
-    with pytest.raises((ValueError, RuntimeError), match=error):
-        replay_signals(stoop_bag, tmp_path / 'o')
-    assert not (tmp_path / 'o').exists() and not list(tmp_path.glob('.o.*'))
-
-
-def test_a_graph_that_fails_while_the_figures_prime_stops_them_and_writes_nothing(
-        stoop_bag, tmp_path, monkeypatch):
-    """The figure processes wait for data that never comes; the replay must still end (a
-    sibling process holds a copy of each one's pipe, so none sees it close)."""
-    def fails(*args, **kwargs):
-        raise ValueError('the graph failed')
-
-    monkeypatch.setattr(replay_module, 'run', fails)
-    raised = []
-
-    def target():
-        try:
-            replay_signals(stoop_bag, tmp_path / 'o')
-        except ValueError as e:
-            raised.append(e)
-
-    worker = threading.Thread(target=target, daemon=True)
-    worker.start()
-    worker.join(timeout=60)
-    assert not worker.is_alive(), 'the replay hung waiting for its figure processes'
-    assert [str(e) for e in raised] == ['the graph failed']
+def test_a_figure_that_fails_fails_the_replay_and_writes_nothing(stoop_bag, tmp_path,
+                                                                 monkeypatch):
+    """Figures render in other processes; only the replay's own writes, so nothing is left."""
+    monkeypatch.setattr(replay_module, 'FIGURES', (report.FIGURES[0], ('fails.png', _fails,
+                                                                        ('stamp_ns',))))
+    with pytest.raises(ValueError, match='cannot draw this'):
+        replay_module.replay(stoop_bag, tmp_path / 'o')
     assert not (tmp_path / 'o').exists() and not list(tmp_path.glob('.o.*'))

@@ -78,10 +78,19 @@ def _now_ns(node) -> int:
     return node.get_clock().now().nanoseconds
 
 
+# After every subscriber is matched, the wait before the first sample. A reliable Cyclone
+# DDS reader drops a new writer's data until it has seen that writer's first heartbeat
+# (q_receive.c, "no heartbeat seen yet"), then asks for it again: without the wait the first
+# 50-240 samples of a run came 50-140 ms late (one such start made a 10 s run's p99), the
+# graph's readers having matched the source's writers 0.5-43 ms before its first sample.
+SETTLE_S = 1.0
+
+
 class Source:
     """Publishes sample k when the wall clock says so, pacing itself with sleeps.
 
-    Starts once ``matched()`` (every subscriber discovered), so no sample is sent to nobody.
+    Starts ``SETTLE_S`` after ``matched()`` (every subscriber discovered), so that no sample
+    is sent to nobody and the run measures the graph, not the DDS connections' start.
     """
 
     def __init__(self, node, publish, count: int, matched):
@@ -98,6 +107,7 @@ class Source:
                 if not self.matched():
                     time.sleep(0.01)
                     continue
+                time.sleep(SETTLE_S)
                 if self.on_start is not None:
                     self.on_start()
                 self.t0 = now = _now_ns(self.node)

@@ -67,6 +67,13 @@ GRAPH_LAYOUTS = {'processes': GRAPH,
                  'composed': (('ergoskel_bringup', 'graph'),)}
 CHAIN_LAYOUTS = {'processes': ((0,), (1,), (2,), (3,), (4,)), 'split': ((0, 1, 2), (3, 4)),
                  'composed': ((0, 1, 2, 3, 4),)}
+# The stage nodes in each process of a layout, and those that take the source's two
+# topics: a process takes a topic from DDS once for all its nodes (LocalDelivery), so
+# the source waits for one subscriber per process that has such a node.
+LAYOUT_NODES = {'processes': tuple((exe,) for _, exe in GRAPH),
+                'split': (('insole', 'cop', 'hd', 'required_torque'), ('pid', 'safety', 'motor')),
+                'composed': (tuple(exe for _, exe in GRAPH),)}
+SOURCE_TAKERS = (('insole', 'safety'), ('hd', 'required_torque', 'safety'))  # voltage, joints
 CHAIN = 5  # relays
 PERIOD_NS = 1_000_000
 EXECUTORS = ('events', 'single')
@@ -150,8 +157,16 @@ def chain_relays(relays):
     return nodes
 
 
-def graph_source(seconds: float, bag: Path):
-    """A node publishing the bag's insole and joint samples, restamped, at 1 kHz."""
+def source_subscribers(layout: str, dds: bool) -> tuple[int, int]:
+    """DDS subscribers of the insole voltage and the joint states in ``layout`` (``dds``:
+    the seven nodes in one process without LocalDelivery, each subscribed itself)."""
+    groups = LAYOUT_NODES['processes' if dds else layout]
+    return tuple(sum(any(n in g for n in takers) for g in groups) for takers in SOURCE_TAKERS)
+
+
+def graph_source(seconds: float, bag: Path, subscribers: tuple[int, int]):
+    """A node publishing the bag's insole and joint samples, restamped, at 1 kHz, once
+    ``subscribers`` (of the voltage, of the joint states) are matched."""
     from sensor_msgs.msg import JointState, PointCloud2
 
     from ergoskel_common import contract as C
@@ -167,10 +182,9 @@ def graph_source(seconds: float, bag: Path):
         for pub, msg in ((pj, joints[k % n]), (pv, clouds[k % n])):
             msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
             pub.publish(msg)
-    # The insole voltages go to the insole and safety nodes, the angles to hd,
-    # required_torque and safety.
     return node, Source(node, publish, int(seconds * 1000), lambda: (
-        pv.get_subscription_count() >= 2 and pj.get_subscription_count() >= 3))
+        pv.get_subscription_count() >= subscribers[0]
+        and pj.get_subscription_count() >= subscribers[1]))
 
 
 def bag_messages(bag: Path):
@@ -227,8 +241,9 @@ def run_role(args) -> None:
                   else f'/bench/c{CHAIN}',
                   lambda ms: got.extend((stamp_ns(m), _now_ns(node)) for m in ms))
         nodes.append(node)
-    elif args.role == 'graph-source':
-        node, source = graph_source(args.seconds, Path(args.bag))
+    elif args.role.startswith('graph-source'):
+        node, source = graph_source(args.seconds, Path(args.bag), tuple(
+            int(n) for n in args.role.split(':')[1].split(',')))
         nodes.append(node)
     elif args.role == 'graph-dds':  # the composed graph without LocalDelivery
         nodes += graph_nodes()
@@ -380,7 +395,10 @@ def run_config(label: str, args, env: dict) -> dict:
             while files is not None and not files['ready'].exists():
                 time.sleep(0.05)
         ps = {name: psutil.Process(p.pid) for p, _, name in procs}
-        source = (*_spawn(f'{kind}-source', work, args, ends), 'source')
+        role = f'{kind}-source'
+        if kind == 'graph':
+            role += ':' + ','.join(map(str, source_subscribers(layout, bool(dds))))
+        source = (*_spawn(role, work, args, ends), 'source')
         go = Path(str(source[1]['ready']) + '.go')
         while not go.exists():  # every node up (their imports done) and matched
             time.sleep(0.02)

@@ -70,6 +70,14 @@ class LocalDelivery:
     would be a wiring fault anyway), and ``ros2 node info`` no longer lists them.
     Publishers still publish to other processes' subscribers. An exception in a
     callback comes out of the executor's spin, as from a DDS callback.
+
+    A topic from another process that several of these nodes subscribe to (with one
+    QoS) is taken from DDS once, by the stream made first, and handed to the others'
+    callbacks in the order they were made (``shared`` lists those topics; the other
+    streams' DDS subscriptions are destroyed). Each DDS subscription costs a take and
+    its conversion to Python a message, 30-45 us here: composed, the insole voltage
+    (insole, safety) and the joint states (hd, required_torque, safety) were five
+    takes a sample, now two.
     """
 
     ROUNDS = 100  # of hand-over at most in one go, so that DDS and timers get a turn
@@ -79,6 +87,7 @@ class LocalDelivery:
         self.routes: list[tuple[list, object]] = []  # (queue, on_messages), in the order made
         self.pending = False  # queues have messages, and a hand-over is due
         self.hosting = False  # a stream's DDS callback runs, and hands over when it returns
+        self.shared: set[str] = set()  # topics from other processes taken once for several nodes
 
     def compose(self, nodes) -> list[str]:
         """Wire the streams between ``nodes`` (once every node is made); the topics composed."""
@@ -87,11 +96,20 @@ class LocalDelivery:
             for pub in stamped_publishers_of(node):
                 publishers.setdefault((pub.topic, pub.msg_type), []).append(pub)
         composed = set()
+        takers: dict = {}  # (topic, type) -> the streams that take it from DDS for the process
         for node in nodes:
             for stream in streams_of(node):
                 local = publishers.get((stream.topic, stream.msg_type))
                 if not local:
                     stream.delivery = self
+                    key = (stream.topic, stream.msg_type)
+                    taker = next((t for t in takers.get(key, ()) if t.qos == stream.qos), None)
+                    if taker is None:
+                        takers.setdefault(key, []).append(stream)
+                    else:
+                        taker.sharing.append(stream)
+                        self.shared.add(stream.topic)
+                        node.destroy_subscription(stream.subscription)
                     continue
                 queue: list = []
                 for pub in local:

@@ -4,11 +4,20 @@ and publishers (rclpy glue).
 QoS: every topic of the graph is a 1 kHz stream whose every sample counts
 (the closed loop and the comparison with the replay need them all), so it is
 RELIABLE with a deep KEEP_LAST queue: a slow node falls behind for a moment
-instead of silently losing samples. VOLATILE: a late joiner gets no history.
+instead of silently losing samples. Best effort (the sensor-data profile) would
+make each lost datagram a stop: a sample missing one topic holds its join
+(``sync.Joiner``) until the supervisor's watchdog finds the inputs stale and
+ramps the motor to zero. KEEP_LAST, not KEEP_ALL: Cyclone DDS never blocks a
+KEEP_LAST writer for a slow reader (only KEEP_ALL writers wait, up to the
+reliability's max_blocking_time), so a slow subscriber (a recorder, a plot)
+cannot stall the node publishing; it loses what it has not acknowledged 1000
+samples (1 s) on. VOLATILE: a late joiner gets no history.
 
 A node's stream callbacks take a sequence of messages, oldest first
 (:func:`subscribe`): one from DDS, or every message queued in-process
-(:class:`ergoskel_common.ros_executor.LocalDelivery`). Publishers refill one
+(:class:`ergoskel_common.ros_executor.LocalDelivery`), and a stream whose DDS subscription
+serves other streams of the process too (``Stream.sharing``) hands each message to
+them after its own callback. Publishers refill one
 message per topic (:class:`StampedPublisher`), publish it only to DDS
 subscribers that are there, and hand it straight to the streams of nodes
 composed into the same process. Both are found from a node's public lists of
@@ -41,19 +50,24 @@ class Stream:
     """One of a node's stream subscriptions: ``on_messages`` gets a sequence of messages."""
 
     def __init__(self, node, msg_type, topic: str, on_messages, qos: QoSProfile):
-        self.msg_type, self.topic, self.on_messages = msg_type, topic, on_messages
+        self.msg_type, self.topic, self.on_messages, self.qos = msg_type, topic, on_messages, qos
         self.delivery = None  # the LocalDelivery of the node's process, once composed
+        self.sharing: list[Stream] = []  # streams of composed nodes this one takes DDS for
         self.subscription = node.create_subscription(msg_type, topic, self.on_message, qos)
 
     def on_message(self, msg) -> None:
-        """A message from DDS; then what the callback published in-process is delivered."""
+        """A message from DDS, to this stream and those sharing its subscription, in the
+        order they were made; then what they published in-process is delivered."""
         delivery = self.delivery
         if delivery is None:
             self.on_messages((msg,))
             return
+        batch = (msg,)
         delivery.hosting = True
         try:
-            self.on_messages((msg,))
+            self.on_messages(batch)
+            for other in self.sharing:
+                other.on_messages(batch)
         finally:
             delivery.hosting = False
         if delivery.pending:

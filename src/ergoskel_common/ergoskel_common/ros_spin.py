@@ -23,8 +23,11 @@ def spin(*node_classes, args=None) -> None:
         for node in nodes:
             executor.add_node(node)
         if len(nodes) > 1:
-            composed = LocalDelivery(executor).compose(nodes)
-            nodes[0].get_logger().info('delivered in this process: ' + ', '.join(composed))
+            delivery = LocalDelivery(executor)
+            composed = delivery.compose(nodes)
+            nodes[0].get_logger().info('delivered in this process: ' + ', '.join(composed)
+                                       + '; taken once for all its nodes: '
+                                       + ', '.join(sorted(delivery.shared)))
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

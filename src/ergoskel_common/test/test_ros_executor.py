@@ -17,6 +17,7 @@ rclpy = pytest.importorskip(
 
 from geometry_msgs.msg import Vector3Stamped  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
 from ergoskel_common import ros_executor  # noqa: E402
@@ -24,6 +25,9 @@ from ergoskel_common.ros_executor import EVENTS_SINCE, LocalDelivery, make_execu
     rclpy_version  # noqa: E402
 from ergoskel_common.ros_io import STREAM_QOS, StampedPublisher, stamp_ns, streams_of, \
     subscribe, vector  # noqa: E402
+
+
+OTHER_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # not STREAM_QOS
 
 
 @pytest.fixture
@@ -140,6 +144,43 @@ def test_composed_nodes_get_each_others_stream_in_process_once_each_as_published
         assert stamp_ns(heard[0]) == 5  # other topics still come over DDS
     finally:
         for node in (maker, user, watcher):
+            node.destroy_node()
+
+
+def test_a_topic_from_another_process_is_taken_once_for_all_composed_nodes(executor):
+    """Each composed node still gets every message of a topic that another process
+    publishes, in the order the nodes were made, from one DDS subscription: a take
+    (its wake-up, its conversion to Python) a message instead of one a node."""
+    first, second, third = (rclpy.create_node(n) for n in ('first', 'second', 'third'))
+    outside = rclpy.create_node('outside')  # stands for another process
+    got = []
+    for node in (first, second):
+        subscribe(node, Vector3Stamped, '/in', lambda ms, n=node.get_name():
+                  got.extend((n, stamp_ns(m)) for m in ms))
+    subscribe(third, Vector3Stamped, '/in', lambda ms: got.extend(('third', stamp_ns(m))
+                                                                  for m in ms), OTHER_QOS)
+    pub = outside.create_publisher(Vector3Stamped, '/in', STREAM_QOS)
+    for node in (first, second, third, outside):
+        executor.add_node(node)
+    delivery = LocalDelivery(executor)
+    try:
+        assert delivery.compose([first, second, third]) == []
+        assert delivery.shared == {'/in'}
+        # second's subscription is gone, first's serves it; third's QoS differs: its own.
+        assert [len(list(n.subscriptions)) for n in (first, second, third)] == [1, 0, 1]
+        spin_until(executor, lambda: pub.get_subscription_count() == 2)
+        for k in range(100):
+            pub.publish(vector(k, 'f'))
+        spin_until(executor, lambda: len(got) == 300)
+        for _ in range(20):  # a second copy would come now
+            executor.spin_once(timeout_sec=0.01)
+        assert len(got) == 300
+        mine = [k for n, k in got if n != 'third']
+        assert mine == [k for k in range(100) for _ in range(2)]
+        assert [n for n, _ in got if n != 'third'] == ['first', 'second'] * 100
+        assert [k for n, k in got if n == 'third'] == list(range(100))
+    finally:
+        for node in (first, second, third, outside):
             node.destroy_node()
 
 

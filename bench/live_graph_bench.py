@@ -35,7 +35,10 @@ from its sample; ``lag+`` is the median latency of the last tenth of the run min
 that of the first (a graph that cannot keep up grows it without bound). CPU is each
 process's user+system time from the first sample to a second after the last, its DDS
 threads included, as a share of one core. ``load`` is the
-machine's 1-minute load average when the configuration started.
+machine's 1-minute load average when the configuration started; ``lost`` the UDP
+datagrams the kernel dropped meanwhile at a full socket receive buffer (``RcvbufErrors``
+of /proc/net/snmp, the whole machine's): each such sample then waits for the writer's
+next heartbeat, up to 100 ms, to be sent again.
 """
 
 from __future__ import annotations
@@ -368,6 +371,13 @@ def _stop(popen):
         popen.wait()
 
 
+def udp_rcvbuf_errors() -> int:
+    """The machine's count of UDP datagrams dropped at a full receive buffer (Linux)."""
+    rows = [line.split() for line in Path('/proc/net/snmp').read_text().splitlines()
+            if line.startswith('Udp:')]
+    return int(rows[1][rows[0].index('RcvbufErrors')])
+
+
 def run_config(label: str, args, env: dict) -> dict:
     """Start one configuration, let the source play, collect the numbers."""
     import psutil
@@ -378,6 +388,7 @@ def run_config(label: str, args, env: dict) -> dict:
     ends = dict(env, ERGOSKEL_EXECUTOR='events')
     env = dict(env, ERGOSKEL_EXECUTOR=executor)
     load = os.getloadavg()[0]
+    lost0 = udp_rcvbuf_errors()
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         procs = []      # (Popen, files or None, name)
@@ -415,7 +426,8 @@ def run_config(label: str, args, env: dict) -> dict:
     src, sink = results['source'], results['sink']
     cpu['source'] = src['cpu_s']
     return {'label': label, 'sent': src['sent'], 'late': src['late'], 't0': src['t0'],
-            'got': sink['got'], 'cpu_s': cpu, 'load': load}
+            'got': sink['got'], 'cpu_s': cpu, 'load': load,
+            'lost': udp_rcvbuf_errors() - lost0}
 
 
 def labels() -> list[str]:
@@ -431,7 +443,7 @@ def report(rows, seconds):
 
     print(f'{"configuration":<30} {"offered":>8} {"on time":>7} {"in":>6} {"out":>6} '
           f'{"dropped":>7} {"p50 ms":>7} {"p99 ms":>7} {"max ms":>7} {"lag+ ms":>8} '
-          f'{"wd":>5} {"load":>5}  CPU % per process')
+          f'{"wd":>5} {"load":>5} {"lost":>5}  CPU % per process')
     base = {}
     for r in rows:
         # Commands of the samples sent, once each; the supervisor's watchdog ticks (half a
@@ -450,7 +462,7 @@ def report(rows, seconds):
         print(f'{r["label"]:<30} {r["sent"] / seconds:7.0f}Hz '
               f'{100 * (1 - r["late"] / max(r["sent"], 1)):6.0f}% {r["sent"]:6d} {n:6d} '
               f'{r["sent"] - n:7d} {p50:7.2f} {p99:7.2f} {mx:7.1f} {growth:8.2f} {ticks:5d} '
-              f'{r["load"]:5.1f}  {cpu}')
+              f'{r["load"]:5.1f} {r["lost"]:5d}  {cpu}')
         kind, layout, executor = r['label'].split(', ')[:3]
         if kind == 'chain':
             base[layout, executor] = p99

@@ -74,8 +74,9 @@ class LocalDelivery:
     A topic from another process that several of these nodes subscribe to (with one
     QoS) is taken from DDS once, by the stream made first, and handed to the others'
     callbacks in the order they were made (``shared`` lists those topics; the other
-    streams' DDS subscriptions are destroyed). Each DDS subscription costs a take and
-    its conversion to Python a message, 30-45 us here: composed, the insole voltage
+    streams' DDS subscriptions are destroyed). Each further DDS subscription to a topic
+    costs a take and its conversion to Python a message, 24-36 us here (docs/ros2.md,
+    "Where the tail came from"): composed, the insole voltage
     (insole, safety) and the joint states (hd, required_torque, safety) were five
     takes a sample, now two.
     """

@@ -96,7 +96,6 @@ def test_a_grasp_while_moving_reads_the_load_and_a_set_down_drops_it():
     assert state == LoadState.LIFTING and mass == pytest.approx(5.0, abs=0.01)
 
 
-
 def test_a_moving_read_below_load_on_when_the_bend_is_left_was_no_load():
     # Real lift 3 (docs/dynamics.md): at the bottom of the bend, before the hands reach the
     # box, what B misses reads just over load_on_kg; the torso then goes on deeper. As after

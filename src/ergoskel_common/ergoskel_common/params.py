@@ -41,15 +41,18 @@ def param(
     doc: str,
     low: float | None = None,
     high: float | None = None,
+    choices: tuple[str, ...] | None = None,
     read_only: bool = False,
 ) -> Any:
     """Declare a stage parameter (a dataclass field with its metadata).
 
-    ``low``/``high`` bound a float or every element of a float list (inclusive).
+    ``low``/``high`` bound a float or every element of a float list (inclusive);
+    ``choices`` are the values a string may take.
     ``read_only`` marks values whose change mid-run makes no sense (sample
     period, sensor count); the ROS nodes declare them read-only.
     """
-    meta = {'unit': unit, 'doc': doc, 'low': low, 'high': high, 'read_only': read_only}
+    meta = {'unit': unit, 'doc': doc, 'low': low, 'high': high, 'choices': choices,
+            'read_only': read_only}
     if isinstance(default, (list, tuple)):
         return dataclasses.field(default=tuple(default), metadata=meta)
     return dataclasses.field(default=default, metadata=meta)
@@ -65,6 +68,7 @@ class ParamInfo:
     doc: str
     low: float | None
     high: float | None
+    choices: tuple[str, ...] | None
     read_only: bool
 
     @property
@@ -78,7 +82,7 @@ def infos(cls: type) -> list[ParamInfo]:
     for f in dataclasses.fields(cls):
         m = f.metadata
         out.append(ParamInfo(f.name, f.default, m['unit'], m['doc'], m['low'], m['high'],
-                             m['read_only']))
+                             m['choices'], m['read_only']))
     return out
 
 
@@ -92,6 +96,9 @@ def _coerce(info: ParamInfo, value: Any) -> Any:
     if isinstance(default, str):
         if not isinstance(value, str):
             raise ParamError(f'{info.name}: expected a string, got {value!r}')
+        if info.choices is not None and value not in info.choices:
+            raise ParamError(f'{info.name} must be one of {", ".join(info.choices)}, '
+                             f'got {value!r}')
         return value
     if isinstance(default, tuple):
         if not isinstance(value, (list, tuple)) or isinstance(value, str):

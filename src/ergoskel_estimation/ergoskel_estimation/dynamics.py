@@ -81,12 +81,18 @@ def _l5s1(th, w, wd, g, k):
     return py, pz, k * (pz * wd - py * k * w * w), -k * (py * wd + pz * k * w * w)
 
 
+_AT_HIP = (0.0, 0.0, 0.0, 0.0)  # the hip joint from itself, and its acceleration relative to it
+
+
 def _base(th, w, wd, g, k):
     """Where the trunk segment starts, from the hip joint [m], and its acceleration [m/s^2]:
     the hip joint itself (Winter's HAT, pelvis included) or L5/S1 (a trunk above L5/S1)."""
-    if g['base']:
-        return _l5s1(th, w, wd, g, k)
-    return 0.0, 0.0, 0.0, 0.0
+    return _l5s1(th, w, wd, g, k) if g['base'] else _AT_HIP
+
+
+def _shoulder_acc_z(g, rel, base_az, hip_az):
+    """The shoulder's vertical acceleration [m/s^2]: ``rel`` = -(theta'' sin + theta'^2 cos)."""
+    return g['rs'] * rel + base_az + hip_az
 
 
 def l5s1_moment_nm(theta, theta_dot, theta_ddot, hd_m, load_kg, hip_acc_z, p: rt.TorqueParams):
@@ -100,8 +106,9 @@ def l5s1_moment_nm(theta, theta_dot, theta_ddot, hd_m, load_kg, hip_acc_z, p: rt
     s, c = _sin_cos(th)
     # L5/S1 on the pelvis, from the hip. Its acceleration is not needed: with the bodies'
     # absolute accelerations, the moment about a moving point needs only where it is.
-    py, pz = _l5s1(th, w, wd, g, p.pelvis_rotation_ratio)[:2]
-    by, bz, bay, baz = _base(th, w, wd, g, p.pelvis_rotation_ratio)
+    l5 = _l5s1(th, w, wd, g, p.pelvis_rotation_ratio)
+    py, pz = l5[0], l5[1]
+    by, bz, bay, baz = l5 if g['base'] else _AT_HIP
 
     def point(r):  # position and acceleration of the point r up the trunk from its base
         return (by + r * s, bz + r * c, bay + r * (wd * c - w * w * s),
@@ -136,7 +143,8 @@ def hand_acceleration_z(theta, theta_dot, theta_ddot, hip_acc_z, p: rt.TorquePar
     th, w, wd, ah = _values(theta, theta_dot, theta_ddot, hip_acc_z)
     g = _geometry(p)
     s, c = _sin_cos(th)
-    return g['rs'] * -(wd * s + w * w * c) + _base(th, w, wd, g, p.pelvis_rotation_ratio)[3] + ah
+    base = _base(th, w, wd, g, p.pelvis_rotation_ratio)[3]
+    return _shoulder_acc_z(g, -(wd * s + w * w * c), base, ah)
 
 
 def body_vertical_n(theta, theta_dot, theta_ddot, thigh, thigh_dot, thigh_ddot,
@@ -160,7 +168,7 @@ def body_vertical_n(theta, theta_dot, theta_ddot, thigh, thigh_dot, thigh_ddot,
     moving = g['m_t'] + g['m_a'] + p.legs_moving_fraction * p.body_mass_kg
     body = (moving * a_hip + rel * (g['m_t'] * g['rc'] + g['m_a'] * g['rs'])
             + (g['m_t'] + g['m_a']) * base)
-    return body, g['rs'] * rel + base + a_hip
+    return body, _shoulder_acc_z(g, rel, base, a_hip)
 
 
 @dataclasses.dataclass

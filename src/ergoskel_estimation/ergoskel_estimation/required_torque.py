@@ -63,11 +63,11 @@ class TorqueParams:
         25.0, unit='kg', low=0.0, high=50.0,
         doc='ceiling of the estimated load (NIOSH recommended weight limit 23 kg, rounded up)')
     model: str = param(
-        'dynamic', unit='-',
+        'dynamic', unit='-', choices=MODELS,
         doc='tau_1 from the seed\'s static formula (static) or the Newton-Euler L5/S1 '
             'moment of trunk, arms and load (dynamic); docs/dynamics.md')
     load_mode: str = param(
-        'estimated', unit='-',
+        'estimated', unit='-', choices=LOAD_MODES,
         doc='W read from the insole, capped at load_mass_kg (estimated), or load_mass_kg '
             'throughout (fixed)')
     standing_weight_n: float = param(
@@ -119,7 +119,7 @@ class TorqueParams:
         0.05, unit='1', low=0.0, high=0.2,
         doc='one arm with hand / BW, Winter (2009) Table 4.1 (0.028 + 0.016 + 0.006)')
     trunk_base: str = param(
-        'hip', unit='-',
+        'hip', unit='-', choices=TRUNK_BASES,
         doc='where the trunk segment starts and turns by the torso flexion: the hip joint '
             '(hip: Winter\'s HAT, which includes the pelvis) or L5/S1 (l5s1: the segments '
             'above L5/S1 of de Leva or a body model); docs/dynamics.md')
@@ -177,13 +177,6 @@ class TorqueParams:
         doc='torso flexion at which the motor command is fully engaged')
 
     def check(self) -> str | None:
-        if self.model not in MODELS:
-            return f'model must be one of {", ".join(MODELS)}, got {self.model!r}'
-        if self.trunk_base not in TRUNK_BASES:
-            return (f'trunk_base must be one of {", ".join(TRUNK_BASES)}, '
-                    f'got {self.trunk_base!r}')
-        if self.load_mode not in LOAD_MODES:
-            return f'load_mode must be one of {", ".join(LOAD_MODES)}, got {self.load_mode!r}'
         if self.load_off_kg >= self.load_on_kg:
             return (f'load_off_kg ({self.load_off_kg:g}) must be below load_on_kg '
                     f'({self.load_on_kg:g})')

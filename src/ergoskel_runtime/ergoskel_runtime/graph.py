@@ -94,7 +94,7 @@ class GraphParams:
             refused = name in declared and declared_type_error(declared[name], value)
             if refused:
                 raise ParamError(f'/{node}: {refused}')
-        ro = sorted(i.name for i in infos(NODE_PARAMS[node]) if i.read_only and i.name in values)
+        ro = sorted(name for name, i in declared.items() if i.read_only and name in values)
         if ro:
             raise ParamError(f'{node}: {", ".join(ro)} cannot change while running (read-only)')
         return dataclasses.replace(self, **{node: build(NODE_PARAMS[node], values,

@@ -30,6 +30,7 @@ commanded current in one sample.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import control
@@ -79,6 +80,19 @@ def electrical_model(p: MotorParams) -> control.StateSpace:
                       [[0.0, 0.0, 0.0], [0.0, -p.damping_nm_s_per_rad, -p.rotor_inertia_kg_m2]])
 
 
+@functools.lru_cache(maxsize=64)
+def discrete_model(p: MotorParams) -> tuple[float, float, float]:
+    """The electrical model held over one sample (zero-order hold): i' = a i + b_V V + b_w w.
+
+    Kept per parameter set: a sweep makes a motor per run, and scipy's LU inside c2d
+    wakes OpenBLAS threads that then spin for a tenth of a second on another core,
+    the core a parallel run or a figure needs.
+    """
+    sysd = control.c2d(electrical_model(p), p.sample_period_s, method='zoh')
+    bv, bw, _ = (float(x) for x in np.ravel(sysd.B))
+    return float(sysd.A[0, 0]), bv, bw
+
+
 @dataclasses.dataclass
 class MotorSample:
     """Plant outputs after one step."""
@@ -98,9 +112,7 @@ class DcMotor:
 
     def set_params(self, params: MotorParams) -> None:
         self.params = params
-        sysd = control.c2d(electrical_model(params), params.sample_period_s, method='zoh')
-        self._ad = float(sysd.A[0, 0])
-        self._bv, self._bw, _ = (float(x) for x in np.ravel(sysd.B))
+        self._ad, self._bv, self._bw = discrete_model(params)
         self._deadbeat_ohm = self._ad / self._bv
         self._accel_a = math.exp(-params.sample_period_s / params.accel_filter_tau_s)
 

@@ -183,26 +183,98 @@ class Sample:
 
 
 class BodyMoment:
-    """tau_1 sample by sample, for the node and the replay alike (state: filters, load)."""
+    """tau_1 sample by sample (:meth:`step`, the node's way) or over a trial's arrays
+    (:meth:`run`, the replay's); the same sub-steps, the same numbers (state: filters, load)."""
 
     def __init__(self) -> None:
         self.load = LoadEstimator()
         self.accel = LowPass2()
         self.thigh_accel = LowPass2()
         self.base = LowPass2()
-        self._last = None  # (stamp_ns, theta_dot, thigh_dot) of the last finite sample
+        self._last = None  # (stamp_ns, theta_dot, thigh_dot) of the last usable sample
 
     def step(self, stamp_ns: int, foot_force_n: float, theta: float, theta_dot: float,
              hip: float, hip_rate: float, hd_m: float, p: rt.TorqueParams) -> Sample:
         """One insole sample: force N, torso flexion rad and rate rad/s, hip flexion rad
         and rate rad/s, HD m."""
-        ok = all(map(math.isfinite, (foot_force_n, theta, theta_dot, hip, hip_rate, hd_m)))
-        if not ok or (self._last is not None and stamp_ns <= self._last[0]):
+        if not self._usable(stamp_ns, (foot_force_n, theta, theta_dot, hip, hip_rate, hd_m)):
             # A sample that cannot be used changes no state: tau_1 NaN, so the command is 0.
             return Sample(math.nan, self.load.slewed_kg, int(self.load.state), math.nan,
                           math.nan)
         thigh, thigh_dot = hip - theta, hip_rate - theta_dot
-        if self._last is None:  # the first sample: the filters start settled on it
+        dt, wd, bd = self._rates(stamp_ns, theta_dot, thigh_dot, p)
+        body_n, hand_acc = (body_vertical_n(theta, theta_dot, wd, thigh, thigh_dot, bd, p)
+                            if dt > 0.0 else (0.0, 0.0))
+        mass, state, rise = self._load(dt, foot_force_n, theta, theta_dot, hip_rate, wd,
+                                       body_n, hand_acc, p)
+        if p.model == 'static':
+            m = float(rt.body_torque_nm(theta, hd_m, p, mass)) * 2.0  # the seed's formula
+            return Sample(max(0.5 * m, 0.0), mass, int(state), 0.0, m)
+        a0_raw = hip_acceleration(theta, theta_dot, wd, rise, mass, p) if rise == rise else 0.0
+        a0 = self.base.step(a0_raw, dt if dt > 0.0 else 1.0, p.force_filter_s)
+        m = l5s1_moment_nm(theta, theta_dot, wd, hd_m, mass, a0, p)
+        return Sample(max(0.5 * m, 0.0), mass, int(state),
+                      hand_acceleration_z(theta, theta_dot, wd, a0, p), m)
+
+    def run(self, stamp_ns, foot_force_n, theta, theta_dot, hip, hip_rate, hd_m,
+            p: rt.TorqueParams) -> dict[str, np.ndarray]:
+        """:meth:`step` over a trial's arrays, as a dict of :class:`Sample`'s fields.
+
+        The filters and the load's state machine step sample by sample as in
+        :meth:`step`; the formulas between them (:func:`body_vertical_n`,
+        :func:`hip_acceleration`, the moment) run once on whole arrays, which gives
+        the same bits: they are elementwise, and numpy's sine and cosine are libm's.
+        """
+        t = np.asarray(stamp_ns).tolist()
+        f, th, w, h, hr, hd = (np.asarray(x, dtype=float) for x in (
+            foot_force_n, theta, theta_dot, hip, hip_rate, hd_m))
+        n = len(t)
+        thigh, thigh_dot = h - th, hr - w
+        ok, dt, wd, bd = np.zeros(n, dtype=bool), np.zeros(n), np.zeros(n), np.zeros(n)
+        rows = zip(t, f.tolist(), th.tolist(), w.tolist(), h.tolist(), hr.tolist(),
+                   hd.tolist(), thigh_dot.tolist())
+        for k, (tk, fk, thk, wk, hk, hrk, hdk, bk) in enumerate(rows):
+            if self._usable(tk, (fk, thk, wk, hk, hrk, hdk)):
+                ok[k] = True
+                dt[k], wd[k], bd[k] = self._rates(tk, wk, bk, p)
+        with np.errstate(invalid='ignore', over='ignore'):  # the unusable rows: unused
+            body_n, hand_acc = body_vertical_n(th, w, wd, thigh, thigh_dot, bd, p)
+        mass, state, rise = np.empty(n), np.empty(n), np.empty(n)
+        for k, row in enumerate(zip(ok.tolist(), dt.tolist(), f.tolist(), th.tolist(),
+                                    w.tolist(), hr.tolist(), wd.tolist(), body_n.tolist(),
+                                    hand_acc.tolist())):
+            if row[0]:
+                mass[k], state[k], rise[k] = self._load(*row[1:], p)
+            else:
+                mass[k], state[k], rise[k] = self.load.slewed_kg, self.load.state, math.nan
+        out = {'load_kg': mass, 'load_state': state}
+        with np.errstate(invalid='ignore', over='ignore'):
+            if p.model == 'static':
+                m = rt.body_torque_nm(th, hd, p, mass) * 2.0
+                a_hand = np.zeros(n)
+            else:
+                a0_raw = np.where(rise == rise, hip_acceleration(th, w, wd, rise, mass, p), 0.0)
+                a0 = np.full(n, math.nan)
+                for k, (a, d) in enumerate(zip(a0_raw.tolist(), dt.tolist())):
+                    if ok[k]:
+                        a0[k] = self.base.step(a, d if d > 0.0 else 1.0, p.force_filter_s)
+                m = l5s1_moment_nm(th, w, wd, hd, mass, a0, p)
+                a_hand = hand_acceleration_z(th, w, wd, a0, p)
+        half = 0.5 * m
+        out.update(body_torque_nm=np.where(ok, np.where(half < 0.0, 0.0, half), math.nan),
+                   load_acc_z=np.where(ok, a_hand, math.nan),
+                   l5s1_moment_nm=np.where(ok, m, math.nan))
+        return {f.name: out[f.name] for f in dataclasses.fields(Sample)}
+
+    def _usable(self, stamp_ns: int, values) -> bool:
+        """Finite readings, stamped after the last usable sample."""
+        return all(map(math.isfinite, values)) and (self._last is None
+                                                    or stamp_ns > self._last[0])
+
+    def _rates(self, stamp_ns, theta_dot, thigh_dot, p):
+        """(dt s, torso and thigh angular accelerations rad/s^2, differentiated and
+        low-passed); dt 0 for the first sample, where the filters start settled on 0."""
+        if self._last is None:
             dt, wd_raw, bd_raw = 0.0, 0.0, 0.0
         else:
             dt = (stamp_ns - self._last[0]) * 1e-9
@@ -210,36 +282,25 @@ class BodyMoment:
             bd_raw = (thigh_dot - self._last[2]) / dt
         self._last = (stamp_ns, theta_dot, thigh_dot)
         if dt > 0.0:
-            wd = self.accel.step(wd_raw, dt, p.rate_filter_s)
-            bd = self.thigh_accel.step(bd_raw, dt, p.rate_filter_s)
-            body_n, hand_acc = body_vertical_n(theta, theta_dot, wd, thigh, thigh_dot, bd, p)
+            return (dt, self.accel.step(wd_raw, dt, p.rate_filter_s),
+                    self.thigh_accel.step(bd_raw, dt, p.rate_filter_s))
+        return (dt, self.accel.step(0.0, 1.0, p.rate_filter_s),
+                self.thigh_accel.step(0.0, 1.0, p.rate_filter_s))
+
+    def _load(self, dt, foot_force_n, theta, theta_dot, hip_rate, wd, body_n, hand_acc, p):
+        """(mass kg, state, the sole-force rise over the standing weight N or NaN unknown)."""
+        if dt > 0.0:
             mass, state = self.load.step(dt, foot_force_n, theta, theta_dot, hip_rate, wd, p,
                                          body_n, hand_acc)
         else:
             mass, state = self.load.mass_kg, self.load.state
-            wd = self.accel.step(0.0, 1.0, p.rate_filter_s)
-            self.thigh_accel.step(0.0, 1.0, p.rate_filter_s)
-        w0 = self.load.standing_weight_n(p)
-        if p.model == 'static':
-            m = float(rt.body_torque_nm(theta, hd_m, p, mass)) * 2.0  # the seed's formula
-            return Sample(max(0.5 * m, 0.0), mass, int(state), 0.0, m)
-        if math.isfinite(w0) and math.isfinite(self.load.force_n):
-            rise = self.load.force_n - w0
-            a0_raw = float(hip_acceleration(theta, theta_dot, wd, rise, mass, p))
-        else:
-            a0_raw = 0.0
-        a0 = self.base.step(a0_raw, dt if dt > 0.0 else 1.0, p.force_filter_s)
-        m = float(l5s1_moment_nm(theta, theta_dot, wd, hd_m, mass, a0, p))
-        a_hand = float(hand_acceleration_z(theta, theta_dot, wd, a0, p))
-        return Sample(max(0.5 * m, 0.0), mass, int(state), a_hand, m)
+        w0, force = self.load.standing_weight_n(p), self.load.force_n
+        return mass, state, (force - w0 if math.isfinite(w0) and math.isfinite(force)
+                             else math.nan)
 
 
 def run(stamp_ns, foot_force_n, theta, theta_dot, hip, hip_rate, hd_m, p: rt.TorqueParams,
         state: BodyMoment | None = None) -> dict[str, np.ndarray]:
-    """:meth:`BodyMoment.step` over arrays (the replay's way); ``state`` carries on a run."""
-    bm = state or BodyMoment()
-    rows = [bm.step(*args, p) for args in zip(
-        np.asarray(stamp_ns).tolist(), *(np.asarray(x, dtype=float).tolist() for x in (
-            foot_force_n, theta, theta_dot, hip, hip_rate, hd_m)))]
-    return {f.name: np.array([getattr(r, f.name) for r in rows], dtype=float)
-            for f in dataclasses.fields(Sample)}
+    """:meth:`BodyMoment.run` (the replay's way); ``state`` carries on a run."""
+    return (state or BodyMoment()).run(stamp_ns, foot_force_n, theta, theta_dot, hip,
+                                       hip_rate, hd_m, p)

@@ -1,5 +1,7 @@
 """A node computes each stage on one sample's plain floats, the replay on a whole trial's
 arrays: the same formulas (ergoskel_common.elementwise), and here the same numbers.
+The body moment, which has state, steps its filters and load sample by sample both ways
+and runs the formulas between them on floats or on whole arrays.
 
 On the bundled trials' own readings, with bad readings mixed in (NaN, infinite, negative,
 saturated, the foot off the ground, angles out of range), every stage's one-sample answer
@@ -7,6 +9,7 @@ equals its array answer bit for bit; the BCF, whose sine is libm's on a float an
 on an array, to 1e-15 relative.
 """
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -14,7 +17,8 @@ import numpy as np
 import pytest
 
 from ergoskel_control.safety import SafetyParams, reading_faults
-from ergoskel_estimation import bcf, hd, required_torque as rt
+from ergoskel_common.params import build
+from ergoskel_estimation import bcf, dynamics, hd, required_torque as rt
 from ergoskel_runtime import topics as T
 from ergoskel_runtime.bagio import read_topics
 from ergoskel_sensing import cop, insole
@@ -129,3 +133,51 @@ def test_reading_faults_one_sample_are_the_trials(trial):
     seen = np.bitwise_or.reduce(bits)
     assert seen == 0b1111111001  # all but clock, order and the drive's own
     assert np.count_nonzero(bits == 0) > n // 2
+
+
+@pytest.mark.parametrize('model', [{}, {'trunk_base': 'l5s1', 'standing_weight_n': 765.0},
+                                   rt.SEED_MODEL,
+                                   {'load_mode': 'fixed', 'load_mass_kg': 5.0}],
+                         ids=['dynamic', 'l5s1', 'static', 'fixed_load'])
+def test_body_moment_steps_are_the_trials(trial, model):
+    volts, a = trial
+    p = build(rt.TorqueParams, model)
+    with np.errstate(invalid='ignore', over='ignore'):
+        forces, _ = insole.sensor_forces(volts, insole.InsoleParams())
+        total = insole.total_force(forces, insole.InsoleParams())
+        hd_m = hd.hd_m(total, cop.cop_x(forces, cop.CopParams()), a['torso_flexion_rad'],
+                       hd.HdParams())
+    n = volts.shape[0]
+    stamps = np.arange(n, dtype=np.int64) * 1_000_000
+    stamps[np.arange(n) % 211 == 5] -= 3_000_000   # now and then a stamp going back
+    args = (stamps, total, a['torso_flexion_rad'], a['torso_velocity_rad_s'],
+            a['hip_flexion_rad'], a['hip_velocity_rad_s'], hd_m)
+    # In two parts, the second carrying on the first's state, as the replay's parameter
+    # segments do.
+    half = n // 2
+    whole = dynamics.BodyMoment()
+    parts = [whole.run(*(x[s] for x in args), p) for s in (slice(0, half), slice(half, n))]
+    stepper = dynamics.BodyMoment()
+    rows = [stepper.step(*r, p) for r in zip(*(x.tolist() for x in args))]
+    for f in dataclasses.fields(dynamics.Sample):
+        one = np.array([getattr(r, f.name) for r in rows], dtype=float)
+        arrays = np.concatenate([part[f.name] for part in parts])
+        exactly(one, arrays)
+        np.testing.assert_array_equal(np.signbit(one), np.signbit(arrays))  # -0.0 too
+    torque = np.array([r.body_torque_nm for r in rows])
+    assert np.isnan(torque).sum() > 40 and np.isfinite(torque).sum() > n // 2  # both kinds in
+    if 'standing_weight_n' in model:  # the weight known: the state machine takes the load
+        assert {int(r.load_state) for r in rows} >= {0, 1, 2}
+    assert state_of(whole) == state_of(stepper)  # left in the same state, to carry on
+
+
+def state_of(obj):
+    """Every attribute of ``obj`` and of the objects it holds, as plain values (NaN as a
+    string, so that equal states compare equal)."""
+    if isinstance(obj, float):
+        return repr(obj)
+    if isinstance(obj, (int, type(None))):  # the load's state too (an IntEnum)
+        return obj
+    if isinstance(obj, tuple):
+        return tuple(state_of(v) for v in obj)
+    return {k: state_of(v) for k, v in vars(obj).items()}

@@ -312,6 +312,7 @@ class Event:
 
 
 ARMED, STOPPED, ESTOPPED = 0, 1, 2  # supervisor states, as published
+_ESTOP = int(Fault.ESTOP)  # a plain int: an IntFlag's & costs 0.7 us, asked every sample
 
 
 class Supervisor:
@@ -329,7 +330,7 @@ class Supervisor:
 
     @property
     def state(self) -> int:
-        if self.latched & Fault.ESTOP:
+        if self.latched & _ESTOP:
             return ESTOPPED
         return STOPPED if self.latched else ARMED
 

@@ -6,7 +6,7 @@ import contextlib
 import json
 import math
 import multiprocessing
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -87,17 +87,72 @@ def input_provenance(bag: Path) -> str | None:
         return None
 
 
-@contextlib.contextmanager
-def _beside():
-    """A pool forked from this one with a process per figure, matplotlib imported in each as
-    it starts; threads where fork is not offered (matplotlib's Agg is fine off-thread)."""
-    if 'fork' not in multiprocessing.get_all_start_methods():
-        with ThreadPoolExecutor(max_workers=len(FIGURES)) as pool:
-            yield pool
-        return
-    with ProcessPoolExecutor(max_workers=len(FIGURES), initializer=pyplot,
-                             mp_context=multiprocessing.get_context('fork')) as pool:
-        yield pool
+_TAKEN = None   # in the figure process: which figures are taken (a shared array, 1 = taken)
+
+
+def _figure_process(taken) -> None:
+    global _TAKEN
+    _TAKEN = taken
+    pyplot()   # imported there while the replay's own process runs the graph
+
+
+def _take(taken, k: int) -> bool:
+    """Whether this process takes figure ``k``: none has before it."""
+    with taken.get_lock():
+        free = not taken[k]
+        taken[k] = 1
+    return free
+
+
+def _draw_if_free(k: int, draw, sig: dict) -> bytes | None:
+    """In the figure process: figure ``k`` as PNG bytes; None if the replay's own process
+    took it."""
+    return png_bytes(draw, sig) if _take(_TAKEN, k) else None
+
+
+class _Figures:
+    """The figures of :data:`FIGURES`: a forked process draws them from the first while this
+    process writes the bag, and this one then draws, from the last, any but the first that
+    the other has not begun (the first is always the other's: when this process has no
+    matplotlib yet, the other is importing it).
+
+    A short trial's bag is written before a figure is drawn, so this process draws one:
+    two processes share two cores, where a process a figure made three, each figure slower
+    for it. A long trial's figures are both drawn while its bag is written. Figures come
+    back as PNG bytes and only this process writes, so the output is whole or absent.
+    Where fork is not offered every figure is drawn here.
+    """
+
+    def __init__(self, stack: contextlib.ExitStack) -> None:
+        self._futures, self._sig = [], None
+        if 'fork' not in multiprocessing.get_all_start_methods():
+            self._pool = None
+            return
+        ctx = multiprocessing.get_context('fork')
+        self._taken = ctx.Array('b', len(FIGURES))
+        self._pool = stack.enter_context(ProcessPoolExecutor(
+            max_workers=1, mp_context=ctx, initializer=_figure_process,
+            initargs=(self._taken,)))
+        self._pool.submit(int)   # starts the process now
+
+    def submit(self, sig: dict) -> None:
+        self._sig = sig
+        if self._pool is not None:
+            self._futures = [self._pool.submit(_draw_if_free, k, draw, {n: sig[n] for n in names})
+                             for k, (_, draw, names) in enumerate(FIGURES)]
+
+    def pngs(self) -> dict[str, bytes]:
+        """Every figure's PNG bytes, by file name."""
+        out = {}
+        for k in reversed(range(len(FIGURES))):
+            name, draw, _ = FIGURES[k]
+            if self._pool is None or (k > 0 and _take(self._taken, k)):
+                out[name] = png_bytes(draw, self._sig)
+        for (name, _, _), future in zip(FIGURES, self._futures):
+            png = future.result()
+            if png is not None:
+                out[name] = png
+        return {name: out[name] for name, _, _ in FIGURES}
 
 
 def input_gaps(inputs: dict, dt_s: float) -> list[dict]:
@@ -130,13 +185,8 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         inputs = read_topics(bag, T.REQUIRED_INPUTS, progress)
         dt_s = check_inputs(bag, inputs)
         params = at_bag_rate(params, bag, dt_s)
-        # Each figure renders in a process of its own while this one writes the bag, and comes
-        # back as PNG bytes: only this process writes, so the output is whole or absent. They
-        # import matplotlib while this one runs the graph. Started once the bag is known good,
-        # so a refused bag is not kept waiting for that import.
-        pool = stack.enter_context(_beside()) if with_figures else None
-        if pool is not None:
-            pool.submit(int)   # starts the workers (all at once, under fork) now
+        # Started once the bag is known good, so a refused bag is not kept waiting for it.
+        figures = _Figures(stack) if with_figures else None
         sensed, schedule = inject(inputs, faults, params)
         sig = run(sensed, params, schedule, plant_joints=inputs[T.JOINT_STATES.name])
         if sig['stamp_ns'].size == 0:
@@ -146,15 +196,15 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         summary['faults_injected'] = [f.text for f in faults]
         summary['input_provenance'] = input_provenance(bag)
         with atomic_dir(out) as tmp:
-            drawn = [pool.submit(png_bytes, draw, {k: sig[k] for k in names})
-                     for _, draw, names in FIGURES] if pool is not None else []
+            if figures is not None:
+                figures.submit(sig)
             summary['messages_written'] = write_bag(tmp / 'bag', sig['stamp_ns'],
                                                     output_streams(sig, params),
                                                     diagnostics(sig), progress)
-            summary['figures'] = []
-            for (name, _, _), png in zip(FIGURES, drawn):
-                (tmp / name).write_bytes(png.result())
-                summary['figures'].append(name)
+            pngs = figures.pngs() if figures is not None else {}
+            for name, png in pngs.items():
+                (tmp / name).write_bytes(png)
+            summary['figures'] = list(pngs)
             summary['input_bag'] = str(bag)
             # allow_nan=False: bare NaN is not JSON; strict_numbers() has made every such one null.
             (tmp / 'summary.json').write_text(json.dumps(summary, indent=2, allow_nan=False)

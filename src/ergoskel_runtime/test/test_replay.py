@@ -2,6 +2,8 @@
 
 import json
 import math
+import os
+import time
 
 import numpy as np
 import pytest
@@ -128,11 +130,53 @@ def _fails(sig, path):
     raise ValueError('cannot draw this')
 
 
+@pytest.mark.parametrize('first', [True, False], ids=['in_the_figure_process', 'here'])
 def test_a_figure_that_fails_fails_the_replay_and_writes_nothing(stoop_bag, tmp_path,
-                                                                 monkeypatch):
-    """Figures render in other processes; only the replay's own writes, so nothing is left."""
-    monkeypatch.setattr(replay_module, 'FIGURES', (report.FIGURES[0], ('fails.png', _fails,
-                                                                        ('stamp_ns',))))
+                                                                 monkeypatch, first):
+    """The first figure renders in another process, a short trial's second in the replay's;
+    only the replay's own process writes, so nothing is left either way."""
+    fails = ('fails.png', _fails, ('stamp_ns',))
+    monkeypatch.setattr(replay_module, 'FIGURES', (fails, report.FIGURES[0]) if first
+                        else (report.FIGURES[0], fails))
     with pytest.raises(ValueError, match='cannot draw this'):
         replay_module.replay(stoop_bag, tmp_path / 'o')
     assert not (tmp_path / 'o').exists() and not list(tmp_path.glob('.o.*'))
+
+
+def test_the_figures_are_those_drawn_in_one_process(stoop_bag, tmp_path):
+    summary, sig, _ = replay_module.replay_signals(stoop_bag, tmp_path / 'o')
+    assert summary['figures'] == [name for name, _, _ in report.FIGURES]
+    (tmp_path / 'here').mkdir()
+    for path in report.figures(sig, tmp_path / 'here'):
+        assert (tmp_path / 'o' / path.name).read_bytes() == path.read_bytes()
+
+
+def _pid(sig, path):
+    path.write(str(os.getpid()).encode())
+
+
+def _pid_slowly(sig, path):
+    time.sleep(1.0)
+    _pid(sig, path)
+
+
+@pytest.mark.parametrize('slow', ['bag', 'first_figure'])
+def test_whoever_is_free_draws_the_second_figure(stoop_bag, tmp_path, monkeypatch, slow):
+    """A bag written before the figure process is free: the replay's own process draws the
+    second figure; a figure process free first (a long trial's bag): it draws both."""
+    write_bag = replay_module.write_bag
+
+    def slow_write(*args):
+        time.sleep(1.0)
+        return write_bag(*args)
+
+    if slow == 'bag':
+        monkeypatch.setattr(replay_module, 'write_bag', slow_write)
+    first = _pid_slowly if slow == 'first_figure' else _pid
+    monkeypatch.setattr(replay_module, 'FIGURES', (('a.png', first, ('stamp_ns',)),
+                                                   ('b.png', _pid, ('stamp_ns',))))
+    summary = replay_module.replay(stoop_bag, tmp_path / 'o')
+    assert summary['figures'] == ['a.png', 'b.png']
+    a, b = (int((tmp_path / 'o' / name).read_text()) for name in summary['figures'])
+    assert a != os.getpid()                                   # the first: always the other's
+    assert b == (a if slow == 'bag' else os.getpid())

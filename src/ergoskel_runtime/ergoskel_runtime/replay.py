@@ -17,7 +17,7 @@ from ergoskel_common.params import ParamError
 from . import topics as T
 from .bagio import BagError, Progress, atomic_dir, read_topics, write_bag
 from .graph import GraphParams, output_streams, run
-from .report import FIGURES, diagnostics, png_bytes, pyplot, strict_numbers, summarize
+from .report import FIGURES, diagnostics, png_bytes, strict_numbers, summarize
 
 
 def check_inputs(bag: Path, inputs: dict) -> float:
@@ -87,13 +87,12 @@ def input_provenance(bag: Path) -> str | None:
         return None
 
 
-_TAKEN = None   # in the figure process: which figures are taken (a shared array, 1 = taken)
+_TAKEN = _SIG = None   # in the figure process: which figures are taken, and the signals
 
 
-def _figure_process(taken) -> None:
-    global _TAKEN
-    _TAKEN = taken
-    pyplot()   # imported there while the replay's own process runs the graph
+def _figure_process(taken, sig: dict) -> None:
+    global _TAKEN, _SIG
+    _TAKEN, _SIG = taken, sig   # inherited through the fork: nothing is pickled
 
 
 def _take(taken, k: int) -> bool:
@@ -104,27 +103,27 @@ def _take(taken, k: int) -> bool:
     return free
 
 
-def _draw_if_free(k: int, draw, sig: dict) -> bytes | None:
+def _draw_if_free(k: int) -> bytes | None:
     """In the figure process: figure ``k`` as PNG bytes; None if the replay's own process
     took it."""
-    return png_bytes(draw, sig) if _take(_TAKEN, k) else None
+    return png_bytes(FIGURES[k][1], _SIG) if _take(_TAKEN, k) else None
 
 
 class _Figures:
-    """The figures of :data:`FIGURES`: a forked process draws them from the first while this
-    process writes the bag, and this one then draws, from the last, any but the first that
-    the other has not begun (the first is always the other's: when this process has no
-    matplotlib yet, the other is importing it).
+    """The figures of :data:`FIGURES` of ``sig``: a process forked now draws them from the
+    first while this process writes the bag, and this one then draws, from the last, any
+    but the first that the other has not begun.
 
     A short trial's bag is written before a figure is drawn, so this process draws one:
     two processes share two cores, where a process a figure made three, each figure slower
-    for it. A long trial's figures are both drawn while its bag is written. Figures come
-    back as PNG bytes and only this process writes, so the output is whole or absent.
-    Where fork is not offered every figure is drawn here.
+    for it. A long trial's figures are both drawn while its bag is written. Forked once the
+    signals exist, the other process has them without pickling, and the graph ran without
+    copy-on-write faults. Figures come back as PNG bytes and only this process writes, so
+    the output is whole or absent. Where fork is not offered every figure is drawn here.
     """
 
-    def __init__(self, stack: contextlib.ExitStack) -> None:
-        self._futures, self._sig = [], None
+    def __init__(self, stack: contextlib.ExitStack, sig: dict) -> None:
+        self._sig, self._futures = sig, []
         if 'fork' not in multiprocessing.get_all_start_methods():
             self._pool = None
             return
@@ -132,27 +131,21 @@ class _Figures:
         self._taken = ctx.Array('b', len(FIGURES))
         self._pool = stack.enter_context(ProcessPoolExecutor(
             max_workers=1, mp_context=ctx, initializer=_figure_process,
-            initargs=(self._taken,)))
-        self._pool.submit(int)   # starts the process now
-
-    def submit(self, sig: dict) -> None:
-        self._sig = sig
-        if self._pool is not None:
-            self._futures = [self._pool.submit(_draw_if_free, k, draw, {n: sig[n] for n in names})
-                             for k, (_, draw, names) in enumerate(FIGURES)]
+            initargs=(self._taken, sig)))
+        self._futures = [self._pool.submit(_draw_if_free, k) for k in range(len(FIGURES))]
 
     def pngs(self) -> dict[str, bytes]:
         """Every figure's PNG bytes, by file name."""
         out = {}
         for k in reversed(range(len(FIGURES))):
-            name, draw, _ = FIGURES[k]
+            name, draw = FIGURES[k]
             if self._pool is None or (k > 0 and _take(self._taken, k)):
                 out[name] = png_bytes(draw, self._sig)
-        for (name, _, _), future in zip(FIGURES, self._futures):
+        for (name, _), future in zip(FIGURES, self._futures):
             png = future.result()
             if png is not None:
                 out[name] = png
-        return {name: out[name] for name, _, _ in FIGURES}
+        return {name: out[name] for name, _ in FIGURES}
 
 
 def input_gaps(inputs: dict, dt_s: float) -> list[dict]:
@@ -185,8 +178,6 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         inputs = read_topics(bag, T.REQUIRED_INPUTS, progress)
         dt_s = check_inputs(bag, inputs)
         params = at_bag_rate(params, bag, dt_s)
-        # Started once the bag is known good, so a refused bag is not kept waiting for it.
-        figures = _Figures(stack) if with_figures else None
         sensed, schedule = inject(inputs, faults, params)
         sig = run(sensed, params, schedule, plant_joints=inputs[T.JOINT_STATES.name])
         if sig['stamp_ns'].size == 0:
@@ -196,8 +187,7 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         summary['faults_injected'] = [f.text for f in faults]
         summary['input_provenance'] = input_provenance(bag)
         with atomic_dir(out) as tmp:
-            if figures is not None:
-                figures.submit(sig)
+            figures = _Figures(stack, sig) if with_figures else None
             summary['messages_written'] = write_bag(tmp / 'bag', sig['stamp_ns'],
                                                     output_streams(sig, params),
                                                     diagnostics(sig), progress)

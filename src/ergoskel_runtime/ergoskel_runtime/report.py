@@ -172,7 +172,7 @@ def _safety_line(s: dict) -> str:
 
 def figures(sig: dict, out_dir: Path) -> list[Path]:
     """Every figure of :data:`FIGURES`, one after another in this process."""
-    return [draw(sig, out_dir / name) for name, draw, _ in FIGURES]
+    return [draw(sig, out_dir / name) for name, draw in FIGURES]
 
 
 def pyplot():
@@ -282,12 +282,8 @@ def estimation_figure(sig: dict, path: Path) -> Path:
     return path
 
 
-# (file name, function, the signals it draws): each figure can render in a process of its own.
+# (file name, function): the replay's figures, each drawn from a run's signals.
 FIGURES = (
-    ('torque_current_speed.png', torque_figure,
-     ('stamp_ns', 'body_torque_nm', 'spring_torque_nm', 'command_torque_nm', 'joint_torque_nm',
-      'current_a', 'current_cmd_a', 'safety_state', 'motor_speed_rad_s')),
-    ('estimation.png', estimation_figure,
-     ('stamp_ns', 'torso_flexion_rad', 'hip_flexion_rad', 'force_n', 'total_force_n', 'cop_m',
-      'hd_m', 'bcf_n', 'bcf_assisted_n')),
+    ('torque_current_speed.png', torque_figure),
+    ('estimation.png', estimation_figure),
 )

@@ -135,7 +135,7 @@ def test_a_figure_that_fails_fails_the_replay_and_writes_nothing(stoop_bag, tmp_
                                                                  monkeypatch, first):
     """The first figure renders in another process, a short trial's second in the replay's;
     only the replay's own process writes, so nothing is left either way."""
-    fails = ('fails.png', _fails, ('stamp_ns',))
+    fails = ('fails.png', _fails)
     monkeypatch.setattr(replay_module, 'FIGURES', (fails, report.FIGURES[0]) if first
                         else (report.FIGURES[0], fails))
     with pytest.raises(ValueError, match='cannot draw this'):
@@ -145,7 +145,7 @@ def test_a_figure_that_fails_fails_the_replay_and_writes_nothing(stoop_bag, tmp_
 
 def test_the_figures_are_those_drawn_in_one_process(stoop_bag, tmp_path):
     summary, sig, _ = replay_module.replay_signals(stoop_bag, tmp_path / 'o')
-    assert summary['figures'] == [name for name, _, _ in report.FIGURES]
+    assert summary['figures'] == [name for name, _ in report.FIGURES]
     (tmp_path / 'here').mkdir()
     for path in report.figures(sig, tmp_path / 'here'):
         assert (tmp_path / 'o' / path.name).read_bytes() == path.read_bytes()
@@ -173,8 +173,7 @@ def test_whoever_is_free_draws_the_second_figure(stoop_bag, tmp_path, monkeypatc
     if slow == 'bag':
         monkeypatch.setattr(replay_module, 'write_bag', slow_write)
     first = _pid_slowly if slow == 'first_figure' else _pid
-    monkeypatch.setattr(replay_module, 'FIGURES', (('a.png', first, ('stamp_ns',)),
-                                                   ('b.png', _pid, ('stamp_ns',))))
+    monkeypatch.setattr(replay_module, 'FIGURES', (('a.png', first), ('b.png', _pid)))
     summary = replay_module.replay(stoop_bag, tmp_path / 'o')
     assert summary['figures'] == ['a.png', 'b.png']
     a, b = (int((tmp_path / 'o' / name).read_text()) for name in summary['figures'])

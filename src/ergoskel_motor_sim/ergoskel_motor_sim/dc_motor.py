@@ -84,9 +84,10 @@ def electrical_model(p: MotorParams) -> control.StateSpace:
 def discrete_model(p: MotorParams) -> tuple[float, float, float]:
     """The electrical model held over one sample (zero-order hold): i' = a i + b_V V + b_w w.
 
-    Kept per parameter set: a sweep makes a motor per run, and scipy's LU inside c2d
-    wakes OpenBLAS threads that then spin for a tenth of a second on another core,
-    the core a parallel run or a figure needs.
+    Kept per parameter set: every replay makes a motor, and scipy's LU inside c2d wakes
+    OpenBLAS's threads, which then spin for up to a tenth of a second on the other core,
+    the one the replay's figures need (sweep workers run one BLAS thread, see
+    ergoskel_runtime.sweep).
     """
     sysd = control.c2d(electrical_model(p), p.sample_period_s, method='zoh')
     bv, bw, _ = (float(x) for x in np.ravel(sysd.B))

@@ -5,6 +5,7 @@ serial results are the reference and every other way must give them bit for
 bit, in the order of the tasks.
 """
 
+import gc
 import threading
 from pathlib import Path
 
@@ -58,6 +59,22 @@ def test_a_pool_of_two_gives_the_serial_results(serial):
     # so this pool forks, workers starting with the stack imported.
     assert sweep._start_method().get_start_method() == 'fork'
     same(run_all(run_one, TASKS, jobs=2), serial)
+
+
+def test_a_pool_freezes_what_this_process_holds_while_it_runs_and_no_longer(serial):
+    assert gc.get_freeze_count() == 0
+    with Runner(jobs=2) as runner:
+        assert gc.get_freeze_count() > 0     # the workers' collector leaves it alone
+        same(runner.map(run_one, TASKS), serial)
+    assert gc.get_freeze_count() == 0
+    gc.freeze()                              # frozen by someone else: left as it was
+    try:
+        held = gc.get_freeze_count()
+        with Runner(jobs=2) as runner:
+            runner.map(run_one, TASKS[:2])
+        assert gc.get_freeze_count() > held // 2   # not unfrozen (a frozen object may die)
+    finally:
+        gc.unfreeze()
 
 
 def test_the_cached_trial_is_read_only_and_read_once():

@@ -26,6 +26,7 @@ map reads them once in all.
 from __future__ import annotations
 
 import functools
+import gc
 import multiprocessing
 import os
 import sys
@@ -113,11 +114,20 @@ class Runner:
         self._pool = None
         self._client = None
         self._bar = None
+        self._froze = False
 
     def __enter__(self) -> Runner:
         if self.scheduler is not None:
             self._client = _connect(self.scheduler)
         elif self.jobs > 1:
+            # The workers fork from this process. With what it holds frozen, their garbage
+            # collector leaves the inherited objects alone rather than write to, so copy,
+            # every page that holds one (CPython's gc.freeze advice): a parallel sweep then
+            # costs the serial one's CPU (measured: tune's 96 runs 7.4 CPU s, not 7.9).
+            # Not if something else froze objects: unfreezing would release theirs too.
+            self._froze = gc.get_freeze_count() == 0
+            if self._froze:
+                gc.freeze()
             self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=_start_method(),
                                              initializer=_one_blas_thread)
         self._open = True
@@ -131,6 +141,9 @@ class Runner:
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+            if self._froze:
+                gc.unfreeze()
+                self._froze = False
         if self._client is not None:
             self._client.close()
             self._client = None

@@ -36,7 +36,7 @@ Progress = Callable[[str, float], None]
 LOG = logging.getLogger('ergoskel')
 LIBRARY = 'ergoskel'
 # libyaml where PyYAML has it: the pure-Python parser and emitter take tens of ms per bag.
-_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 _DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
 
 
@@ -71,7 +71,7 @@ def _metadata(bag: Path) -> dict:
     """The bag's ``metadata.yaml``, checked for what reading relies on."""
     meta_path = bag / 'metadata.yaml'
     try:
-        doc = yaml.load(meta_path.read_bytes(), Loader=_LOADER)
+        doc = yaml.load(meta_path.read_bytes(), Loader=YAML_LOADER)
     except yaml.YAMLError as exc:
         raise BagError(f'{meta_path}: not a rosbag2 metadata file ({exc})') from None
     except OSError as exc:

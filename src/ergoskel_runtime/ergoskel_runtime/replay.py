@@ -15,7 +15,7 @@ import yaml
 from ergoskel_common.params import ParamError
 
 from . import topics as T
-from .bagio import BagError, Progress, atomic_dir, read_topics, write_bag
+from .bagio import YAML_LOADER, BagError, Progress, atomic_dir, read_topics, write_bag
 from .graph import GraphParams, output_streams, run
 from .report import FIGURES, diagnostics, png_bytes, strict_numbers, summarize
 
@@ -81,7 +81,7 @@ def input_provenance(bag: Path) -> str | None:
     """Where the bag's inputs came from, as its maker noted in metadata.yaml (custom_data)."""
     folder = bag.parent if bag.is_file() else bag
     try:
-        doc = yaml.safe_load((folder / 'metadata.yaml').read_text())
+        doc = yaml.load((folder / 'metadata.yaml').read_bytes(), Loader=YAML_LOADER)
         return (doc['rosbag2_bagfile_information'].get('custom_data') or {}).get(PROVENANCE_KEY)
     except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError):
         return None

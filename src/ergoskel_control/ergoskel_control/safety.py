@@ -312,7 +312,7 @@ class Event:
 
 
 ARMED, STOPPED, ESTOPPED = 0, 1, 2  # supervisor states, as published
-_ESTOP = int(Fault.ESTOP)  # a plain int: an IntFlag's & costs 0.7 us, asked every sample
+_ESTOP = int(Fault.ESTOP)
 
 
 class Supervisor:
@@ -320,6 +320,8 @@ class Supervisor:
 
     def __init__(self, params: SafetyParams | None = None) -> None:
         self.params = params or SafetyParams()
+        # Fault bits are plain ints here: an IntFlag's & or | costs 0.7 us, and the state is
+        # asked every sample, stopped or not.
         self.latched = 0            # fault bits held since the last re-arm
         self.current_a = 0.0        # last current let through
         self.events: list[Event] = []
@@ -337,9 +339,9 @@ class Supervisor:
     def estop(self, stamp_ns: int, reason: str = 'emergency stop requested') -> None:
         """Latch the emergency stop; the next :meth:`step` ramps the current to zero."""
         self._estop = True
-        if not self.latched & Fault.ESTOP:
-            self.latched |= Fault.ESTOP
-            self.events.append(Event(stamp_ns, 'trip', Fault.ESTOP, reason))
+        if not self.latched & _ESTOP:
+            self.latched |= _ESTOP
+            self.events.append(Event(stamp_ns, 'trip', _ESTOP, reason))
 
     def rearm(self, stamp_ns: int, reason: str = 'deliberate re-arm') -> tuple[bool, str]:
         """Clear every latched fault if the last sample was sound and upright."""
@@ -387,6 +389,7 @@ class Supervisor:
             f |= Fault.OVER_VOLTAGE
         if abs(measured_speed_rad_s) > p.max_motor_speed_rad_s:
             f |= Fault.OVER_SPEED
+        f = int(f)
         upright = abs(torso_rad) <= p.upright_rad  # NaN is not upright
         self.last_faults, self._last_upright = f, upright
 

@@ -255,8 +255,9 @@ class BodyMoment:
             else:
                 a0_raw = np.where(rise == rise, hip_acceleration(th, w, wd, rise, mass, p), 0.0)
                 a0 = np.full(n, math.nan)
-                for k, (a, d) in enumerate(zip(a0_raw.tolist(), dt.tolist())):
-                    if ok[k]:
+                for k, (usable, a, d) in enumerate(zip(ok.tolist(), a0_raw.tolist(),
+                                                       dt.tolist())):
+                    if usable:
                         a0[k] = self.base.step(a, d if d > 0.0 else 1.0, p.force_filter_s)
                 m = l5s1_moment_nm(th, w, wd, hd, mass, a0, p)
                 a_hand = hand_acceleration_z(th, w, wd, a0, p)

@@ -319,7 +319,12 @@ class Supervisor:
     """Gate the controller's current command; :meth:`step` once per sample."""
 
     def __init__(self, params: SafetyParams | None = None) -> None:
-        self.params = params or SafetyParams()
+        self.params = p = params or SafetyParams()
+        # Limits derived once: the parameters are read-only, and step() runs every sample.
+        self._over_current_a = p.max_current_a * 1.05 + 0.1  # 5 % + 0.1 A: sensor noise
+        self._limit_a = p.current_limit_a
+        self._step_a = p.rate_a_per_s * p.sample_period_s
+        self._stop_step_a = p.stop_rate_a_per_s * p.sample_period_s
         # Fault bits are plain ints here: an IntFlag's & or | costs 0.7 us, and the state is
         # asked every sample, stopped or not.
         self.latched = 0            # fault bits held since the last re-arm
@@ -383,7 +388,7 @@ class Supervisor:
         if not (math.isfinite(measured_current_a) and math.isfinite(measured_voltage_v)
                 and math.isfinite(measured_speed_rad_s)):
             f |= Fault.NON_FINITE
-        if abs(measured_current_a) > p.max_current_a * 1.05 + 0.1:  # 5 % + 0.1 A: sensor noise
+        if abs(measured_current_a) > self._over_current_a:
             f |= Fault.OVER_CURRENT
         if abs(measured_voltage_v) > p.max_voltage_v:
             f |= Fault.OVER_VOLTAGE
@@ -406,13 +411,12 @@ class Supervisor:
                 self._clear(stamp_ns, f'automatic re-arm after {p.auto_rearm_s:g} s sound '
                                       f'and upright')
 
-        dt = p.sample_period_s
         if self.latched:
-            target, step_max = 0.0, p.stop_rate_a_per_s * dt
+            target, step_max = 0.0, self._stop_step_a
         else:
-            lim = p.current_limit_a
+            lim = self._limit_a
             target = min(max(current_cmd_a, -lim), lim)
-            step_max = p.rate_a_per_s * dt
+            step_max = self._step_a
         prev = self.current_a
         out = min(max(target, prev - step_max), prev + step_max)
         if upright and out < -p.max_upright_flexing_a:

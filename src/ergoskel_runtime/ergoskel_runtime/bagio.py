@@ -17,6 +17,7 @@ renamed into place only once it is complete.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import logging
 import os
 import shutil
@@ -29,7 +30,8 @@ import yaml
 from rosbags.serde import SerdeError
 
 from .codec import FieldError, FixedLayout, LayoutMismatch, get_field
-from .mcapfile import ChannelOut, McapError, read_mcap, write_mcap
+from .mcapfile import (BuiltChunk, ChannelOut, McapError, McapPlan, build_chunk, finish_mcap,
+                       plan_mcap, read_mcap)
 from .topics import STAMP_FIELDS, TYPESTORE, Topic
 
 Progress = Callable[[str, float], None]
@@ -243,27 +245,31 @@ def _yaml(data: dict) -> str:
     return yaml.dump(data, Dumper=_DUMPER, default_flow_style=False)
 
 
-def _channel(topic: str, msgtype: str, times, order, rows=None, raws=None) -> ChannelOut:
+def _channel(topic: str, msgtype: str, times, order, layout=None, columns=None, raws=None
+             ) -> ChannelOut:
     msgdef, _ = TYPESTORE.generate_msgdef(msgtype, ros_version=2)
     encoding = 'ros2idl' if msgdef.startswith('=' * 80 + '\nIDL: ') else 'ros2msg'
     return ChannelOut(topic, msgtype, encoding, msgdef.encode(), 'cdr',
                       {'offered_qos_profiles': '[]'}, np.asarray(times, np.int64),
-                      np.asarray(order, np.int64), rows, raws)
+                      np.asarray(order, np.int64), layout, columns, raws)
 
 
-def write_bag(path: Path, stamps: np.ndarray,
-              streams: Sequence[tuple[Topic, dict, np.ndarray | None]],
-              extras: Sequence[tuple[str, str, int, object]] = (),
-              progress: Progress | None = None) -> int:
-    """Write the streams, a message per tick each, and the extra messages; returns the count.
+@dataclasses.dataclass
+class BagPlan:
+    """A bag laid out, not yet written: :func:`.mcapfile.build_chunk` builds each of
+    ``mcap``'s chunks, in any process forked once the plan exists, and :func:`finish_bag`
+    writes the folder from them."""
 
-    ``streams`` are (topic, signal columns of ``len(stamps)``, tick mask or
-    None for every tick); every message is stamped with its tick's time,
-    which is also its log time. ``extras`` are (topic, type, log time, message)
-    for sparse topics such as /diagnostics: each goes after the streams of the
-    first tick at or after its time, logged at that tick's time (after the
-    last tick, at its own time).
-    """
+    path: Path
+    mcap: McapPlan
+    metadata: dict        # metadata.yaml
+    count: int            # messages
+
+
+def plan_bag(path: Path, stamps: np.ndarray,
+             streams: Sequence[tuple[Topic, dict, np.ndarray | None]],
+             extras: Sequence[tuple[str, str, int, object]] = ()) -> BagPlan:
+    """The bag :func:`write_bag` writes at ``path``, laid out."""
     path = Path(path)
     stamps = np.asarray(stamps, np.int64)
     n = stamps.size
@@ -281,7 +287,7 @@ def write_bag(path: Path, stamps: np.ndarray,
         cols.update({topic.fields[s]: np.asarray(v, dtype=float)[keep]
                      for s, v in signals.items()})
         channels.append(_channel(topic.name, topic.msgtype, stamps[keep],
-                                 tick[keep] * slots + k, rows=layout.encode(cols)))
+                                 tick[keep] * slots + k, layout, cols))
     # The tick an extra is written at: the first whose stamp, or an earlier one's, reaches it.
     reached = np.maximum.accumulate(stamps) if n else stamps
     by_topic: dict[str, list] = {}
@@ -295,13 +301,38 @@ def write_bag(path: Path, stamps: np.ndarray,
         channels.append(_channel(name, msgtype, logs, order, raws=list(raws)))
     times = np.concatenate([ch.log_time_ns for ch in channels]) if channels else stamps
     t0, t1 = (int(times.min()), int(times.max())) if times.size else (0, 0)
-    path.mkdir(parents=True)
-    file = path / f'{path.name}.mcap'
-    meta = _rosbag2_metadata(file, [(ch.topic, ch.schema_name, len(ch)) for ch in channels],
-                             t0, t1)
-    write_mcap(file, channels,
-               {'rosbag2': {'serialized_metadata': _yaml(meta['rosbag2_bagfile_information'])
-                            .strip()}}, LIBRARY,
-               None if progress is None else (lambda f: progress('write', f)))
-    (path / 'metadata.yaml').write_text(_yaml(meta))
-    return int(sum(len(ch) for ch in channels))
+    meta = _rosbag2_metadata(path / f'{path.name}.mcap',
+                             [(ch.topic, ch.schema_name, len(ch)) for ch in channels], t0, t1)
+    mcap = plan_mcap(channels, {'rosbag2': {'serialized_metadata': _yaml(
+        meta['rosbag2_bagfile_information']).strip()}}, LIBRARY)
+    return BagPlan(path, mcap, meta, int(sum(len(ch) for ch in channels)))
+
+
+def finish_bag(plan: BagPlan, chunks: Sequence[BuiltChunk]) -> int:
+    """Write the bag folder of ``plan`` from its built chunks; returns the message count."""
+    plan.path.mkdir(parents=True)
+    finish_mcap(plan.path / f'{plan.path.name}.mcap', plan.mcap, chunks)
+    (plan.path / 'metadata.yaml').write_text(_yaml(plan.metadata))
+    return plan.count
+
+
+def write_bag(path: Path, stamps: np.ndarray,
+              streams: Sequence[tuple[Topic, dict, np.ndarray | None]],
+              extras: Sequence[tuple[str, str, int, object]] = (),
+              progress: Progress | None = None) -> int:
+    """Write the streams, a message per tick each, and the extra messages; returns the count.
+
+    ``streams`` are (topic, signal columns of ``len(stamps)``, tick mask or
+    None for every tick); every message is stamped with its tick's time,
+    which is also its log time. ``extras`` are (topic, type, log time, message)
+    for sparse topics such as /diagnostics: each goes after the streams of the
+    first tick at or after its time, logged at that tick's time (after the
+    last tick, at its own time).
+    """
+    plan = plan_bag(path, stamps, streams, extras)
+    chunks = []
+    for j in range(plan.mcap.chunk_count):
+        chunks.append(build_chunk(plan.mcap, j))
+        if progress is not None:
+            progress('write', (j + 1) / plan.mcap.chunk_count)
+    return finish_bag(plan, chunks)

@@ -20,7 +20,6 @@ Messages are rows of a 2-D uint8 array, as :mod:`.mcapfile` reads and writes the
 
 from __future__ import annotations
 
-import copy
 import re
 import struct
 from collections.abc import Mapping, Sequence
@@ -124,7 +123,8 @@ class FixedLayout:
         for path in paths:
             fmt = _field_format(prototype, path)
             pack, size, sentinel = _FORMATS[fmt]
-            probe = copy.deepcopy(prototype)
+            # A copy of the prototype; its byte arrays are views of this fresh buffer.
+            probe = typestore.deserialize_cdr(self.proto.copy(), self.msgtype)
             _set(probe, path, sentinel)
             raw = bytes(typestore.serialize_cdr(probe, self.msgtype))
             off = raw.find(struct.pack(pack, sentinel))
@@ -180,10 +180,30 @@ class FixedLayout:
         Fields not given keep the prototype's value.
         """
         n = len(next(iter(columns.values()))) if columns else 0
-        rows = np.tile(self.proto, (n, 1))
+        rows = np.empty((n, self.size), np.uint8)
+        self.put(rows.reshape(-1), np.arange(n) * self.size, columns)
+        return rows
+
+    def put(self, buf: np.ndarray, at: np.ndarray, columns: Mapping[str, np.ndarray],
+            pick: np.ndarray | None = None) -> None:
+        """Serialize messages straight into the 1-D uint8 ``buf``, one at each byte offset
+        of ``at``: message ``pick[i]`` of ``columns`` (default: message ``i``) at ``at[i]``.
+
+        A writer puts them where they go in its file, with no array of the messages between.
+        Fields not given keep the prototype's value.
+        """
+        every_byte(buf, f'V{self.size}')[at] = self.proto.view(f'V{self.size}')[0]
         for path, values in columns.items():
             off, fmt = self.fields[path]
-            pack, size, _ = _FORMATS[fmt]
-            col = np.asarray(values).astype(pack, copy=False).reshape(n, 1)
-            rows[:, off:off + size] = col.view(np.uint8)
-        return rows
+            col = np.asarray(values)
+            every_byte(buf, _FORMATS[fmt][0])[at + off] = col if pick is None else col[pick]
+
+
+def every_byte(buf: np.ndarray, dtype) -> np.ndarray:
+    """A view of the 1-D uint8 ``buf`` with one item of ``dtype`` starting at every byte
+    (items overlap). Indexing it with byte offsets reads or writes the items there in one
+    numpy step.
+    """
+    dtype = np.dtype(dtype)
+    n = len(buf) - dtype.itemsize + 1
+    return np.ndarray((max(n, 0),), dtype, buffer=buf, offset=0, strides=(1,))

@@ -2,8 +2,8 @@
 
 A replay moves about a hundred thousand messages per ten seconds of trial, and
 doing that one Python call per message (rosbags, mcap) is what used to take
-its time. Here a topic's messages are rows of one uint8 array, and a chunk's
-message records are laid out, or picked out, by numpy indexing.
+its time. Here a topic's messages are serialized straight into a chunk's
+bytes, or picked out of them as rows of one uint8 array, by numpy indexing.
 
 What is written (MCAP spec, https://mcap.dev/spec, as ``ros2 bag`` reads it):
 profile ``ros2``; schemas and channels at the head of the first chunk and again
@@ -31,6 +31,8 @@ from pathlib import Path
 
 import numpy as np
 import zstandard
+
+from .codec import FixedLayout, every_byte
 
 MAGIC = b'\x89MCAP0\r\n'
 HEADER, FOOTER, SCHEMA, CHANNEL, MESSAGE, CHUNK, MESSAGE_INDEX, CHUNK_INDEX = 1, 2, 3, 4, 5, 6, 7, 8
@@ -107,10 +109,12 @@ class _Fields:
 
 @dataclasses.dataclass
 class ChannelOut:
-    """One channel to write: its messages as rows (fixed size) or a list (any size).
+    """One channel to write: its messages as columns of one layout, or a list (any size).
 
     ``log_time_ns`` is also each message's publish time; ``order`` is a key
     per message giving its place in the file (smaller first, unique overall).
+    ``layout`` (a :class:`.codec.FixedLayout`: ``size`` bytes a message, and
+    ``put``) serializes ``columns`` where the messages go.
     """
 
     topic: str
@@ -121,38 +125,84 @@ class ChannelOut:
     metadata: dict
     log_time_ns: np.ndarray
     order: np.ndarray
-    rows: np.ndarray | None = None
+    layout: FixedLayout | None = None
+    columns: dict[str, np.ndarray] | None = None
     raws: Sequence[bytes] | None = None
 
     def __len__(self) -> int:
         return int(self.log_time_ns.size)
 
     def sizes(self) -> np.ndarray:
-        if self.rows is not None:
-            return np.full(len(self), self.rows.shape[1], np.int64)
+        if self.layout is not None:
+            return np.full(len(self), self.layout.size, np.int64)
         return np.array([len(r) for r in self.raws], np.int64)
 
 
-def _put_messages(buf: np.ndarray, at: np.ndarray, cid: int, log_ns: np.ndarray,
-                  rows: np.ndarray) -> None:
-    """Message records of channel ``cid`` at byte offsets ``at`` of ``buf``, field by field.
+def _put_messages(buf: np.ndarray, at: np.ndarray, cid: int, ch: ChannelOut,
+                  pick: np.ndarray) -> None:
+    """Message records of channel ``cid`` at byte offsets ``at`` of ``buf``, field by field:
+    its messages ``pick``.
 
     Each field goes in with one numpy assignment at its offset in every record.
     """
-    size = rows.shape[1]
     buf[at] = MESSAGE
-    _every_byte(buf, '<u8')[at + 1] = 22 + size
-    _every_byte(buf, '<u2')[at + 9] = cid
-    _every_byte(buf, '<u4')[at + 11] = 0
-    _every_byte(buf, '<u8')[at + 15] = log_ns
-    _every_byte(buf, '<u8')[at + 23] = log_ns
-    _every_byte(buf, f'V{size}')[at + MESSAGE_HEAD] = np.ascontiguousarray(rows).view(
-        f'V{size}').ravel()
+    every_byte(buf, '<u8')[at + 1] = 22 + ch.layout.size
+    every_byte(buf, '<u2')[at + 9] = cid
+    every_byte(buf, '<u4')[at + 11] = 0
+    log_ns = ch.log_time_ns[pick]
+    every_byte(buf, '<u8')[at + 15] = log_ns
+    every_byte(buf, '<u8')[at + 23] = log_ns
+    ch.layout.put(buf, at + MESSAGE_HEAD, ch.columns, pick)
 
 
-def write_mcap(path: Path, channels: Sequence[ChannelOut], metadata: dict[str, dict],
-               library: str, progress: Callable[[float], None] | None = None) -> None:
-    """Write ``channels`` into a new MCAP file at ``path`` (profile ros2), with every CRC."""
+@dataclasses.dataclass
+class McapPlan:
+    """A file laid out before any chunk is built: its head records, every message's place
+    and the chunks' bounds. :func:`build_chunk` builds any chunk from it, in any process
+    forked once it exists, and :func:`finish_mcap` writes the file from the chunks."""
+
+    channels: Sequence[ChannelOut]
+    metadata: dict[str, dict]
+    library: str
+    schemas: dict[tuple, int]
+    schema_recs: list[bytes]
+    channel_recs: list[bytes]
+    head_bytes: bytes
+    cids: np.ndarray      # per message in file order: channel id,
+    index: np.ndarray     # which of its channel's messages,
+    times: np.ndarray     # log time,
+    starts: np.ndarray    # and first and one-past-last byte in the uncompressed data
+    ends: np.ndarray
+    bounds: list[int]     # chunk j holds messages bounds[j]:bounds[j + 1]
+
+    @property
+    def chunk_count(self) -> int:
+        return len(self.bounds) - 1
+
+    def built_bound(self) -> int:
+        """At most the bytes every :class:`BuiltChunk` takes, records and indexes: zstd's
+        worst case (ZSTD_compressBound), a chunk record's head, and 16 bytes a message
+        plus a head a channel in the indexes."""
+        size = int(self.ends[-1]) if self.ends.size else len(self.head_bytes)
+        per_chunk = 128 + (128 << 10 >> 11) + 32 * len(self.channels)
+        return size + (size >> 8) + self.chunk_count * per_chunk + 16 * int(self.cids.size)
+
+
+@dataclasses.dataclass
+class BuiltChunk:
+    """One chunk record, compressed, and its message index records (channel id, record)."""
+
+    record: bytes
+    indexes: list[tuple[int, bytes]]
+    t0_ns: int
+    t1_ns: int
+    packed: int           # compressed bytes
+    size: int             # uncompressed bytes
+
+
+def plan_mcap(channels: Sequence[ChannelOut], metadata: dict[str, dict], library: str
+              ) -> McapPlan:
+    """Lay out ``channels`` (profile ros2) with ``metadata``, written by ``library``."""
     schemas: dict[tuple, int] = {}
     head = []
     for k, ch in enumerate(channels):
@@ -164,8 +214,6 @@ def write_mcap(path: Path, channels: Sequence[ChannelOut], metadata: dict[str, d
                                + ch.schema_data))
         head.append(record(CHANNEL, struct.pack('<HH', k + 1, schemas[key])
                            + _str(ch.topic) + _str(ch.message_encoding) + _map(ch.metadata)))
-    schema_recs = [r for r in head if r[0] == SCHEMA]
-    channel_recs = [r for r in head if r[0] == CHANNEL]
     head_bytes = b''.join(head)
 
     # Every message in file order: which channel, which of its messages, where it starts.
@@ -179,7 +227,6 @@ def write_mcap(path: Path, channels: Sequence[ChannelOut], metadata: dict[str, d
     order = np.argsort(keys, kind='stable')
     cids, index, times, lengths = cids[order], index[order], times[order], lengths[order]
     ends = len(head_bytes) + np.cumsum(lengths)
-    starts = ends - lengths
     # Chunks as rosbags and the ros2 plugin cut them: closed by the message that passes 1 MiB.
     bounds = [0]
     base = 0
@@ -187,64 +234,74 @@ def write_mcap(path: Path, channels: Sequence[ChannelOut], metadata: dict[str, d
         nxt = int(np.searchsorted(ends, base + CHUNK_BYTES, side='right')) + 1
         bounds.append(min(nxt, ends.size))
         base = int(ends[bounds[-1] - 1])
+    return McapPlan(channels, metadata, library, schemas,
+                    [r for r in head if r[0] == SCHEMA], [r for r in head if r[0] == CHANNEL],
+                    head_bytes, cids, index, times, ends - lengths, ends, bounds)
 
-    out = [MAGIC, record(HEADER, _str('ros2') + _str(library))]
+
+def build_chunk(plan: McapPlan, j: int) -> BuiltChunk:
+    """Chunk ``j`` of ``plan``: its messages laid out, compressed, and indexed."""
+    a, b = plan.bounds[j], plan.bounds[j + 1]
+    cids, times = plan.cids[a:b], plan.times[a:b]
+    lo = 0 if j == 0 else int(plan.starts[a])
+    hi = int(plan.ends[b - 1]) if b > a else len(plan.head_bytes)
+    buf = np.empty(hi - lo, np.uint8)
+    if j == 0:
+        buf[:len(plan.head_bytes)] = np.frombuffer(plan.head_bytes, np.uint8)
+    offs = plan.starts[a:b] - lo
+    indexes = []
+    for k, ch in enumerate(plan.channels):
+        mine = np.nonzero(cids == k + 1)[0]
+        if not mine.size:
+            continue
+        at = offs[mine]
+        pick = plan.index[a:b][mine]
+        if ch.layout is not None:
+            _put_messages(buf, at, k + 1, ch, pick)
+        else:
+            for o, m in zip(at.tolist(), pick.tolist()):
+                t = int(ch.log_time_ns[m])
+                r = record(MESSAGE, struct.pack('<HIQQ', k + 1, 0, t, t) + bytes(ch.raws[m]))
+                buf[o:o + len(r)] = np.frombuffer(r, np.uint8)
+        pairs = np.empty((mine.size, 2), '<u8')
+        pairs[:, 0] = times[mine]
+        pairs[:, 1] = at
+        indexes.append((k + 1, record(MESSAGE_INDEX, struct.pack('<HI', k + 1, pairs.nbytes)
+                                      + pairs.tobytes())))
+    # zstd and zlib read the array in place.
+    packed = zstandard.ZstdCompressor(level=ZSTD_LEVEL).compress(buf)
+    t0, t1 = (int(times.min()), int(times.max())) if b > a else (0, 0)
+    chunk = record(CHUNK, struct.pack('<QQQI', t0, t1, buf.size, zlib.crc32(buf))
+                   + _str('zstd') + struct.pack('<Q', len(packed)) + packed)
+    return BuiltChunk(chunk, indexes, t0, t1, len(packed), buf.size)
+
+
+def finish_mcap(path: Path, plan: McapPlan, chunks: Sequence[BuiltChunk]) -> None:
+    """Write the new MCAP file ``path`` of ``plan`` from its chunks, with every CRC."""
+    out = [MAGIC, record(HEADER, _str('ros2') + _str(plan.library))]
     pos = sum(map(len, out))
     crc = zlib.crc32(b''.join(out))
     chunk_index = []
-    compressor = zstandard.ZstdCompressor(level=ZSTD_LEVEL)
-    counts = np.bincount(cids, minlength=len(channels) + 1)
-    for j in range(len(bounds) - 1):
-        a, b = bounds[j], bounds[j + 1]
-        lo = 0 if j == 0 else int(starts[a])
-        hi = int(ends[b - 1]) if b > a else len(head_bytes)
-        buf = np.empty(hi - lo, np.uint8)
-        if j == 0:
-            buf[:len(head_bytes)] = np.frombuffer(head_bytes, np.uint8)
-        offs = starts[a:b] - lo
-        msg_index = []
-        for k, ch in enumerate(channels):
-            mine = np.nonzero(cids[a:b] == k + 1)[0]
-            if not mine.size:
-                continue
-            at = offs[mine]
-            pick = index[a:b][mine]
-            if ch.rows is not None:
-                _put_messages(buf, at, k + 1, ch.log_time_ns[pick], ch.rows[pick])
-            else:
-                for o, m in zip(at.tolist(), pick.tolist()):
-                    t = int(ch.log_time_ns[m])
-                    r = record(MESSAGE, struct.pack('<HIQQ', k + 1, 0, t, t) + bytes(ch.raws[m]))
-                    buf[o:o + len(r)] = np.frombuffer(r, np.uint8)
-            pairs = np.empty((mine.size, 2), '<u8')
-            pairs[:, 0] = times[a:b][mine]
-            pairs[:, 1] = at
-            msg_index.append((k + 1, record(MESSAGE_INDEX, struct.pack('<HI', k + 1, pairs.nbytes)
-                                            + pairs.tobytes())))
-        packed = compressor.compress(buf)  # zstd and zlib read the array in place
-        t0, t1 = (int(times[a:b].min()), int(times[a:b].max())) if b > a else (0, 0)
-        chunk = record(CHUNK, struct.pack('<QQQI', t0, t1, buf.size, zlib.crc32(buf))
-                       + _str('zstd') + struct.pack('<Q', len(packed)) + packed)
+    for c in chunks:
         chunk_start = pos
-        pieces = [chunk]
-        pos += len(chunk)
+        pieces = [c.record]
+        pos += len(c.record)
         index_offsets = b''
-        for cid, rec in msg_index:
+        for cid, rec in c.indexes:
             index_offsets += struct.pack('<HQ', cid, pos)
             pieces.append(rec)
             pos += len(rec)
-        chunk_index.append(record(CHUNK_INDEX, struct.pack('<QQQQ', t0, t1, chunk_start, len(chunk))
+        chunk_index.append(record(CHUNK_INDEX, struct.pack('<QQQQ', c.t0_ns, c.t1_ns,
+                                                           chunk_start, len(c.record))
                                   + struct.pack('<I', len(index_offsets)) + index_offsets
-                                  + struct.pack('<Q', pos - chunk_start - len(chunk))
-                                  + _str('zstd') + struct.pack('<QQ', len(packed), buf.size)))
+                                  + struct.pack('<Q', pos - chunk_start - len(c.record))
+                                  + _str('zstd') + struct.pack('<QQ', c.packed, c.size)))
         for p in pieces:
             crc = zlib.crc32(p, crc)
         out.extend(pieces)
-        if progress is not None:
-            progress((j + 1) / (len(bounds) - 1))
 
     meta_index = []
-    for name, values in metadata.items():
+    for name, values in plan.metadata.items():
         rec = record(METADATA, _str(name) + _map(values))
         meta_index.append(record(METADATA_INDEX, struct.pack('<QQ', pos, len(rec)) + _str(name)))
         crc = zlib.crc32(rec, crc)
@@ -255,18 +312,21 @@ def write_mcap(path: Path, channels: Sequence[ChannelOut], metadata: dict[str, d
 
     summary_start = pos
     summary, groups = [], []
-    for op, recs in ((SCHEMA, schema_recs), (CHANNEL, channel_recs), (CHUNK_INDEX, chunk_index),
-                     (METADATA_INDEX, meta_index)):
+    for op, recs in ((SCHEMA, plan.schema_recs), (CHANNEL, plan.channel_recs),
+                     (CHUNK_INDEX, chunk_index), (METADATA_INDEX, meta_index)):
         if recs:
             body = b''.join(recs)
             groups.append(record(SUMMARY_OFFSET, struct.pack('<BQQ', op, pos, len(body))))
             summary.append(body)
             pos += len(body)
+    n_channels = len(plan.channels)
+    counts = np.bincount(plan.cids, minlength=n_channels + 1)
     per_channel = b''.join(struct.pack('<HQ', k, int(counts[k]))
-                           for k in range(1, len(channels) + 1))
+                           for k in range(1, n_channels + 1))
+    times = plan.times
     span = (int(times.min()), int(times.max())) if times.size else (0, 0)
-    stats = record(STATISTICS, struct.pack('<QHIIIIQQI', int(counts.sum()), len(schemas),
-                                           len(channels), 0, len(metadata), len(bounds) - 1,
+    stats = record(STATISTICS, struct.pack('<QHIIIIQQI', int(counts.sum()), len(plan.schemas),
+                                           n_channels, 0, len(plan.metadata), plan.chunk_count,
                                            *span, len(per_channel)) + per_channel)
     groups.append(record(SUMMARY_OFFSET, struct.pack('<BQQ', STATISTICS, pos, len(stats))))
     summary.append(stats)
@@ -395,24 +455,14 @@ def _message_starts(buf: bytes, what: str, on_record, hint: np.ndarray) -> np.nd
     return np.concatenate(found) if found else np.zeros(0, np.int64)
 
 
-def _every_byte(buf, dtype) -> np.ndarray:
-    """A view of ``buf`` with one item of ``dtype`` starting at every byte (items overlap).
-
-    Indexing it with byte offsets reads (or writes) the items there in one numpy step.
-    """
-    dtype = np.dtype(dtype)
-    n = len(buf) - dtype.itemsize + 1
-    return np.ndarray((max(n, 0),), dtype, buffer=buf, offset=0, strides=(1,))
-
-
 def _numbers(buf, at: np.ndarray, fmt: str) -> np.ndarray:
     """The little-endian numbers of format ``fmt`` at byte offsets ``at`` of ``buf``, as int64."""
-    return _every_byte(buf, fmt)[at].astype(np.int64)
+    return every_byte(buf, fmt)[at].astype(np.int64)
 
 
 def _rows(buf, at: np.ndarray, width: int) -> np.ndarray:
     """A copy of the ``width`` bytes at each offset ``at`` of ``buf``, one row each."""
-    return _every_byte(buf, f'V{width}')[at].view(np.uint8).reshape(at.size, width)
+    return every_byte(buf, f'V{width}')[at].view(np.uint8).reshape(at.size, width)
 
 
 def _seconds(t_ns: int, t0_ns: int) -> str:

@@ -5,6 +5,7 @@ from __future__ import annotations
 import contextlib
 import json
 import math
+import mmap
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -15,8 +16,10 @@ import yaml
 from ergoskel_common.params import ParamError
 
 from . import topics as T
-from .bagio import YAML_LOADER, BagError, Progress, atomic_dir, read_topics, write_bag
+from .bagio import (YAML_LOADER, BagError, BagPlan, Progress, atomic_dir, finish_bag, plan_bag,
+                    read_topics)
 from .graph import GraphParams, output_streams, run
+from .mcapfile import BuiltChunk, build_chunk
 from .report import FIGURES, diagnostics, png_bytes, strict_numbers, summarize
 
 
@@ -87,65 +90,134 @@ def input_provenance(bag: Path) -> str | None:
         return None
 
 
-_TAKEN = _SIG = None   # in the figure process: which figures are taken, and the signals
+class _ChunkSpace:
+    """Memory shared with the forked process, which leaves there the chunks it builds: only
+    where they lie goes through the pipe (a 100 s trial's chunks are 40 MB, and pickling
+    them there and back cost more than the other process saved)."""
+
+    MAX_BYTES = 1 << 30  # address space, not memory: only what is written takes pages
+
+    def __init__(self, size: int) -> None:
+        self.mem = mmap.mmap(-1, min(max(size, 1), self.MAX_BYTES))  # anonymous, shared
+        self.used = 0                           # in the forked process: bytes left so far
+
+    def put(self, chunk: BuiltChunk) -> tuple | BuiltChunk:
+        """In the forked process: ``chunk``'s records stored here, and where they lie; the
+        chunk itself, to be pickled, once the space is full."""
+        pieces = (chunk.record, *(rec for _, rec in chunk.indexes))
+        if self.used + sum(map(len, pieces)) > len(self.mem):
+            return chunk
+        places = []
+        for piece in pieces:
+            self.mem[self.used:self.used + len(piece)] = piece
+            places.append((self.used, self.used + len(piece)))
+            self.used += len(piece)
+        return (places, [cid for cid, _ in chunk.indexes], chunk.t0_ns, chunk.t1_ns,
+                chunk.packed, chunk.size)
+
+    def get(self, placed: tuple | BuiltChunk) -> BuiltChunk:
+        """The chunk :meth:`put` left, its records read in place."""
+        if isinstance(placed, BuiltChunk):
+            return placed
+        places, cids, *rest = placed
+        view = memoryview(self.mem)
+        record, *indexes = (view[a:b] for a, b in places)
+        return BuiltChunk(record, list(zip(cids, indexes)), *rest)
 
 
-def _figure_process(taken, sig: dict) -> None:
-    global _TAKEN, _SIG
-    _TAKEN, _SIG = taken, sig   # inherited through the fork: nothing is pickled
+_SHARED = None   # in the helper process: the claims, tasks, signals, bag and chunk space
+
+
+def _helper_process(taken, tasks, sig: dict, bag: BagPlan, space: _ChunkSpace) -> None:
+    global _SHARED
+    _SHARED = taken, tasks, sig, bag, space   # inherited through the fork: nothing is pickled
 
 
 def _take(taken, k: int) -> bool:
-    """Whether this process takes figure ``k``: none has before it."""
+    """Whether this process takes task ``k``: none has before it."""
     with taken.get_lock():
         free = not taken[k]
         taken[k] = 1
     return free
 
 
-def _draw_if_free(k: int) -> bytes | None:
-    """In the figure process: figure ``k`` as PNG bytes; None if the replay's own process
-    took it."""
-    return png_bytes(FIGURES[k][1], _SIG) if _take(_TAKEN, k) else None
+def _output(task: tuple[str, int], sig: dict, bag: BagPlan) -> bytes | BuiltChunk:
+    """One output: a figure as PNG bytes, or one of the bag's chunks built."""
+    kind, i = task
+    return build_chunk(bag.mcap, i) if kind == 'chunk' else png_bytes(FIGURES[i][1], sig)
 
 
-class _Figures:
-    """The figures of :data:`FIGURES` of ``sig``: a process forked now draws them from the
-    first while this process writes the bag, and this one then draws, from the last, any
-    but the first that the other has not begun.
+def _output_if_free(k: int) -> bytes | tuple | BuiltChunk | None:
+    """In the helper process: task ``k``'s output (a chunk left in the chunk space); None if
+    the replay's own process took it."""
+    taken, tasks, sig, bag, space = _SHARED
+    if not _take(taken, k):
+        return None
+    out = _output(tasks[k], sig, bag)
+    return out if tasks[k][0] == 'figure' else space.put(out)
 
-    A short trial's bag is written before a figure is drawn, so this process draws one:
-    two processes share two cores, where a process a figure made three, each figure slower
-    for it. A long trial's figures are both drawn while its bag is written. Forked once the
-    signals exist, the other process has them without pickling, and the graph ran without
-    copy-on-write faults. Figures come back as PNG bytes and only this process writes, so
-    the output is whole or absent. Where fork is not offered every figure is drawn here.
+
+class _Outputs:
+    """The figures and the bag's chunks of a run, made by two processes that meet in the
+    middle: a process forked now takes the tasks from the first (the first figure, then
+    the chunks in order), this one from the last (the other figures, then the chunks from
+    the end), each taking the next not yet taken.
+
+    A short trial's figures cost more than its bag, a long one's less; either way the
+    two processes finish together, on two cores, without guessing what each costs.
+    Forked once the signals and the bag's plan exist, the other process has them without
+    pickling. Outputs come back as bytes and only this process writes, so the output is
+    whole or absent. Where fork is not offered, or with no figures, all are made here.
     """
 
-    def __init__(self, stack: contextlib.ExitStack, sig: dict) -> None:
-        self._sig, self._futures = sig, []
-        if 'fork' not in multiprocessing.get_all_start_methods():
-            self._pool = None
+    def __init__(self, stack: contextlib.ExitStack, sig: dict, bag: BagPlan,
+                 with_figures: bool) -> None:
+        self._sig, self._bag = sig, bag
+        chunks = [('chunk', j) for j in range(bag.mcap.chunk_count)]
+        names = [name for name, _ in FIGURES] if with_figures else []
+        self._tasks = ([('figure', 0)] + chunks + [('figure', k) for k in range(1, len(names))]
+                       if names else chunks)
+        self._futures, self._pool = [], None
+        if not names or 'fork' not in multiprocessing.get_all_start_methods():
             return
         ctx = multiprocessing.get_context('fork')
-        self._taken = ctx.Array('b', len(FIGURES))
-        self._pool = stack.enter_context(ProcessPoolExecutor(
-            max_workers=1, mp_context=ctx, initializer=_figure_process,
-            initargs=(self._taken, sig)))
-        self._futures = [self._pool.submit(_draw_if_free, k) for k in range(len(FIGURES))]
+        self._taken = ctx.Array('b', len(self._tasks))
+        self._space = _ChunkSpace(bag.mcap.built_bound())
+        self._pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx,
+                                         initializer=_helper_process,
+                                         initargs=(self._taken, self._tasks, sig, bag,
+                                                   self._space))
+        # Once make() returns every future is done: the other process exits unwaited for.
+        stack.callback(self._pool.shutdown, wait=False, cancel_futures=True)
+        self._futures = [self._pool.submit(_output_if_free, k) for k in range(len(self._tasks))]
 
-    def pngs(self) -> dict[str, bytes]:
-        """Every figure's PNG bytes, by file name."""
-        out = {}
-        for k in reversed(range(len(FIGURES))):
-            name, draw = FIGURES[k]
-            if self._pool is None or (k > 0 and _take(self._taken, k)):
-                out[name] = png_bytes(draw, self._sig)
-        for (name, _), future in zip(FIGURES, self._futures):
-            png = future.result()
-            if png is not None:
-                out[name] = png
-        return {name: out[name] for name, _ in FIGURES}
+    def make(self, progress: Progress | None = None) -> tuple[list[BuiltChunk], dict[str, bytes]]:
+        """(the bag's chunks in order, every figure's PNG bytes by file name)."""
+        done, built = {}, 0
+        try:
+            for k in reversed(range(len(self._tasks))):
+                # The other process takes its tasks in order: once one is its, so are those before.
+                if self._pool is not None and (k == 0 or not _take(self._taken, k)):
+                    break
+                done[k] = _output(self._tasks[k], self._sig, self._bag)
+                if progress is not None and self._tasks[k][0] == 'chunk':
+                    built += 1
+                    progress('write', built / self._bag.mcap.chunk_count)
+            for k, future in enumerate(self._futures):
+                out = future.result()
+                if out is not None:
+                    done[k] = out if self._tasks[k][0] == 'figure' else self._space.get(out)
+        except BaseException:
+            if self._pool is not None:  # the other process need not make the rest
+                with self._taken.get_lock():
+                    self._taken[:] = [1] * len(self._tasks)
+            raise
+        if progress is not None:
+            progress('write', 1.0)
+        chunks = [done[k] for k, (kind, _) in enumerate(self._tasks) if kind == 'chunk']
+        pngs = {FIGURES[i][0]: done[k] for k, (kind, i) in enumerate(self._tasks)
+                if kind == 'figure'}
+        return chunks, {name: pngs[name] for name, _ in FIGURES if name in pngs}
 
 
 def input_gaps(inputs: dict, dt_s: float) -> list[dict]:
@@ -187,11 +259,10 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         summary['faults_injected'] = [f.text for f in faults]
         summary['input_provenance'] = input_provenance(bag)
         with atomic_dir(out) as tmp:
-            figures = _Figures(stack, sig) if with_figures else None
-            summary['messages_written'] = write_bag(tmp / 'bag', sig['stamp_ns'],
-                                                    output_streams(sig, params),
-                                                    diagnostics(sig), progress)
-            pngs = figures.pngs() if figures is not None else {}
+            bag_plan = plan_bag(tmp / 'bag', sig['stamp_ns'], output_streams(sig, params),
+                                diagnostics(sig))
+            chunks, pngs = _Outputs(stack, sig, bag_plan, with_figures).make(progress)
+            summary['messages_written'] = finish_bag(bag_plan, chunks)
             for name, png in pngs.items():
                 (tmp / name).write_bytes(png)
             summary['figures'] = list(pngs)

@@ -14,7 +14,8 @@ from ergoskel_estimation import required_torque as rt
 from ergoskel_runtime import replay as replay_module
 from ergoskel_runtime import report
 from ergoskel_runtime import topics as T
-from ergoskel_runtime.bagio import read_topics
+from ergoskel_runtime.bagio import read_topics, write_bag
+from ergoskel_runtime.graph import output_streams
 from ergoskel_trials.synth import LiftSpec, simulate
 
 
@@ -160,22 +161,75 @@ def _pid_slowly(sig, path):
     _pid(sig, path)
 
 
-@pytest.mark.parametrize('slow', ['bag', 'first_figure'])
-def test_whoever_is_free_draws_the_second_figure(stoop_bag, tmp_path, monkeypatch, slow):
-    """A bag written before the figure process is free: the replay's own process draws the
-    second figure; a figure process free first (a long trial's bag): it draws both."""
-    write_bag = replay_module.write_bag
+def _one_process_bag(sig, path):
+    """The replay's bag as write_bag writes it, every chunk built in this process."""
+    params = replay_module.at_bag_rate(replay_module.GraphParams(), path,
+                                       float(np.median(np.diff(sig['stamp_ns']))) * 1e-9)
+    write_bag(path, sig['stamp_ns'], output_streams(sig, params), report.diagnostics(sig))
+    return (path / f'{path.name}.mcap').read_bytes()
 
-    def slow_write(*args):
-        time.sleep(1.0)
-        return write_bag(*args)
 
-    if slow == 'bag':
-        monkeypatch.setattr(replay_module, 'write_bag', slow_write)
-    first = _pid_slowly if slow == 'first_figure' else _pid
-    monkeypatch.setattr(replay_module, 'FIGURES', (('a.png', first), ('b.png', _pid)))
-    summary = replay_module.replay(stoop_bag, tmp_path / 'o')
-    assert summary['figures'] == ['a.png', 'b.png']
+def _noting_builds(monkeypatch, log):
+    """build_chunk, noting which process built which chunk (both: the other is forked after)."""
+    build = replay_module.build_chunk
+
+    def build_noted(plan, j):
+        with open(log, 'a') as f:
+            f.write(f'{os.getpid()} {j}\n')
+        return build(plan, j)
+    monkeypatch.setattr(replay_module, 'build_chunk', build_noted)
+
+
+@pytest.mark.parametrize('slow', ['first_figure', 'last_figure'])
+def test_two_processes_meet_in_the_middle(stoop_bag, tmp_path, monkeypatch, slow):
+    """The other process takes the first figure, then the chunks from the front; this one
+    the last figure, then the chunks from the back. Whoever is free builds the chunks
+    the other has not begun, and the bag is the one one process writes, byte for byte."""
+    log = tmp_path / 'chunks'
+    _noting_builds(monkeypatch, log)
+    first, last = (_pid_slowly, _pid) if slow == 'first_figure' else (_pid, _pid_slowly)
+    monkeypatch.setattr(replay_module, 'FIGURES', (('a.png', first), ('b.png', last)))
+    summary, sig, _ = replay_module.replay_signals(stoop_bag, tmp_path / 'o')
     a, b = (int((tmp_path / 'o' / name).read_text()) for name in summary['figures'])
-    assert a != os.getpid()                                   # the first: always the other's
-    assert b == (a if slow == 'bag' else os.getpid())
+    assert a != os.getpid() and b == os.getpid()
+    builds = [tuple(map(int, line.split())) for line in log.read_text().splitlines()]
+    assert sorted(j for _, j in builds) == list(range(len(builds))) and len(builds) > 2
+    assert {pid for pid, _ in builds} == ({os.getpid()} if slow == 'first_figure' else {a})
+    written = (tmp_path / 'o' / 'bag' / 'bag.mcap').read_bytes()
+    assert written == _one_process_bag(sig, tmp_path / 'one' / 'bag')
+    with open(tmp_path / 'o' / 'bag' / 'bag.mcap', 'rb') as f:
+        assert summary['messages_written'] == sum(1 for _ in make_reader(f).iter_messages())
+
+
+@pytest.mark.parametrize('slow', ['first_figure', 'last_figure'], ids=['here', 'in_the_other'])
+def test_a_chunk_that_fails_fails_the_replay_and_writes_nothing(stoop_bag, tmp_path,
+                                                                monkeypatch, slow):
+    def fails(plan, j):
+        raise ValueError('cannot build this chunk')
+    monkeypatch.setattr(replay_module, 'build_chunk', fails)
+    first, last = (_pid_slowly, _pid) if slow == 'first_figure' else (_pid, _pid_slowly)
+    monkeypatch.setattr(replay_module, 'FIGURES', (('a.png', first), ('b.png', last)))
+    with pytest.raises(ValueError, match='cannot build this chunk'):
+        replay_module.replay(stoop_bag, tmp_path / 'o')
+    assert not (tmp_path / 'o').exists() and not list(tmp_path.glob('.o.*'))
+
+
+def test_chunks_past_the_shared_space_come_back_pickled(stoop_bag, tmp_path, monkeypatch):
+    """The other process leaves its chunks in memory shared with this one while they fit,
+    and sends the rest through the pipe: the bag is the same either way."""
+    log = tmp_path / 'how'
+    put = replay_module._ChunkSpace.put
+
+    def put_noted(self, chunk):
+        out = put(self, chunk)
+        with open(log, 'a') as f:
+            f.write('pickled\n' if out is chunk else 'shared\n')
+        return out
+    monkeypatch.setattr(replay_module._ChunkSpace, 'put', put_noted)
+    monkeypatch.setattr(replay_module._ChunkSpace, 'MAX_BYTES', 3 << 20)
+    monkeypatch.setattr(replay_module, 'FIGURES', (('a.png', _pid), ('b.png', _pid_slowly)))
+    summary, sig, _ = replay_module.replay_signals(stoop_bag, tmp_path / 'o')
+    how = log.read_text().split()
+    assert 'shared' in how and 'pickled' in how and how == sorted(how, reverse=True)
+    assert (tmp_path / 'o' / 'bag' / 'bag.mcap').read_bytes() == _one_process_bag(
+        sig, tmp_path / 'one' / 'bag')

@@ -465,6 +465,22 @@ def _rows(buf, at: np.ndarray, width: int) -> np.ndarray:
     return every_byte(buf, f'V{width}')[at].view(np.uint8).reshape(at.size, width)
 
 
+def _kept(arr, starts: np.ndarray, cid: np.ndarray, log: np.ndarray, keep) -> tuple:
+    """(channel ids, log times, {channel id: (data sizes, data)}) of the messages starting at
+    ``starts`` of ``arr``, the data copied out for the channels that ``keep``: one row each
+    where they share a size, else bytes each. The records themselves can then go."""
+    kept = {}
+    for i in np.unique(cid).tolist():
+        if not keep(i):
+            continue
+        mine = starts[cid == i]
+        n = _numbers(arr, mine + 1, '<u8') - 22
+        at = mine + MESSAGE_HEAD
+        kept[i] = (n, _rows(arr, at, int(n[0])) if np.all(n == n[0]) else
+                   [bytes(arr[a:a + k]) for a, k in zip(at.tolist(), n.tolist())])
+    return cid, log, kept
+
+
 def _seconds(t_ns: int, t0_ns: int) -> str:
     return f'{(t_ns - t0_ns) * 1e-9:.3f} s'
 
@@ -561,6 +577,9 @@ def read_mcap(path: Path, wanted: Callable[[str], bool],
         raise McapError('no data-end record: the file is truncated or damaged')
     summary_at = data_end_at + 13
 
+    def keep(cid):  # a channel not yet defined may be defined later, and be wanted
+        return cid not in channels or wanted(channels[cid].topic)
+
     # Chunks: CRC, size, records, time range.
     views = []
     t_first = min((c.t0 for c in chunks), default=0)
@@ -591,14 +610,14 @@ def read_mcap(path: Path, wanted: Callable[[str], bool],
         if starts.size and (log.min() != c.t0 or log.max() != c.t1):
             raise McapError(f'{what}: its messages are logged from {log.min()} to {log.max()} '
                             f'ns, its header says {c.t0} to {c.t1} ns')
-        views.append((arr, starts, cid, log))
+        views.append(_kept(arr, starts, cid, log, keep))  # the chunk's records go now
         if progress is not None:
             progress((j + 1) / max(len(chunks), 1))
     if top_messages:
         arr = np.frombuffer(data, np.uint8)
         starts = np.array(top_messages, np.int64)
-        views.append((arr, starts, _numbers(arr, starts + 9, '<u2'),
-                      _numbers(arr, starts + 15, '<u8')))
+        views.append(_kept(arr, starts, _numbers(arr, starts + 9, '<u2'),
+                           _numbers(arr, starts + 15, '<u8'), keep))
 
     # After the chunks, which name where the damage is; this catches it anywhere else.
     if data_crc:
@@ -661,7 +680,7 @@ def read_mcap(path: Path, wanted: Callable[[str], bool],
                                'no byte'))
 
     counts = {cid: 0 for cid in channels}
-    for _, _, cid, _ in views:
+    for cid, _, _ in views:
         ids, n = np.unique(cid, return_counts=True)
         for i, k in zip(ids.tolist(), n.tolist()):
             if i not in channels:
@@ -677,26 +696,22 @@ def read_mcap(path: Path, wanted: Callable[[str], bool],
         if not wanted(ch.topic) or not ch.count:
             continue
         logs, sizes, pieces = [], [], []
-        for arr, starts, cid, log in views:
-            mine = starts[cid == i]
-            if not mine.size:
-                continue
-            n = _numbers(arr, mine + 1, '<u8') - 22
-            logs.append(log[cid == i])
-            sizes.append(n)
-            pieces.append((arr, mine + MESSAGE_HEAD, n))
+        for cid, log, kept in views:
+            if i in kept:
+                logs.append(log[cid == i])
+                sizes.append(kept[i][0])
+                pieces.append(kept[i][1])
         log = np.concatenate(logs)
         n = np.concatenate(sizes)
-        order = np.argsort(log, kind='stable')
-        ch.log_time_ns = log[order]
-        if np.all(n == n[0]):
-            width = int(n[0])
-            rows = np.concatenate([_rows(arr, at, width) for arr, at, _ in pieces])
-            ch.rows = rows[order]
+        in_order = bool(np.all(log[1:] >= log[:-1]))
+        order = None if in_order else np.argsort(log, kind='stable')
+        ch.log_time_ns = log if in_order else log[order]
+        if np.all(n == n[0]) and all(isinstance(p, np.ndarray) for p in pieces):
+            rows = np.concatenate(pieces) if len(pieces) > 1 else pieces[0]
+            ch.rows = rows if in_order else rows[order]
         else:
-            raws = [bytes(arr[a:a + k]) for arr, at, nn in pieces
-                    for a, k in zip(at.tolist(), nn.tolist())]
-            ch.raws = [raws[k] for k in order.tolist()]
+            raws = [bytes(r) for p in pieces for r in p]
+            ch.raws = raws if in_order else [raws[k] for k in order.tolist()]
     return McapContents(library, channels, unchecked)
 
 
@@ -746,7 +761,7 @@ def _check_index(chunks, chunk_index, msg_index_at, stats, channels, schemas, vi
             name = f'topic {channels[cid].topic}' if cid in channels else f'channel {cid}'
             raise McapError(f'{name}: {per.get(cid, 0)} messages in the statistics, '
                             f'{counted.get(cid, 0)} in the data')
-    logs = [log for _, _, _, log in views if log.size]
+    logs = [log for _, log, _ in views if log.size]
     span = (min(int(x.min()) for x in logs), max(int(x.max()) for x in logs)) if logs else (0, 0)
     checks = [('messages', total, sum(counted.values())), ('chunks', n_chunks, len(chunks)),
               ('channels', n_channels, len(channels)), ('schemas', n_schemas, len(schemas))]

@@ -220,9 +220,22 @@ def frozen_flag(row, p: SafetyParams, state: FrozenRun) -> bool:
 
 
 def frozen_flags(rows: np.ndarray, p: SafetyParams, state: FrozenRun) -> np.ndarray:
-    """:func:`frozen_flag` of each row of ``rows`` (one sample each), in order."""
-    return np.array([frozen_flag(row, p, state) for row in np.asarray(rows, dtype=float).tolist()],
-                    dtype=bool)
+    """:func:`frozen_flag` of each row of ``rows`` (one sample each), in order, on the whole
+    array at once; ``state`` is left as the last row leaves it."""
+    rows = np.asarray(rows, dtype=float).reshape(len(rows), -1)
+    n = len(rows)
+    if p.frozen_timeout_s == 0.0 or n == 0:
+        return np.zeros(n, dtype=bool)
+    last = state.last
+    same = np.empty(n, dtype=bool)
+    same[0] = (last is not None and len(last) == rows.shape[1]
+               and all(map(operator.eq, rows[0].tolist(), last)))
+    same[1:] = np.all(rows[1:] == rows[:-1], axis=1)  # NaN equals nothing, as in frozen_flag
+    k = np.arange(n)
+    reset = np.maximum.accumulate(np.where(same, -1, k))   # the last row that broke the run
+    run = np.where(reset >= 0, k - reset, state.run + k + 1)
+    state.last, state.run = tuple(rows[-1].tolist()), int(run[-1])
+    return run * p.sample_period_s >= p.frozen_timeout_s
 
 
 def reading_faults(p: SafetyParams, *, voltage_v, force_n, saturated, total_force_n, cop_m,

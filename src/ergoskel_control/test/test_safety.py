@@ -7,7 +7,7 @@ import pytest
 
 from ergoskel_common.params import ParamError, build
 from ergoskel_control.safety import (ARMED, ESTOPPED, STOPPED, Fault, FrozenRun, SafetyParams,
-                                     Supervisor, frozen_flags, reading_faults)
+                                     Supervisor, frozen_flag, frozen_flags, reading_faults)
 
 P = SafetyParams()
 T0 = 1_000_000_000
@@ -152,6 +152,24 @@ def test_frozen_flags_count_runs_across_calls():
     assert frozen_flags(rows, p, state).tolist() == [False, False, False, False]  # run of 2
     assert frozen_flags(np.array([[2.0], [2.0], [3.0]]), p, state).tolist() == [True, True,
                                                                                   False]
+
+
+@pytest.mark.parametrize('timeout_s', [0.0, 0.003, 0.02])
+def test_frozen_flags_are_frozen_flag_row_by_row(timeout_s):
+    """The array form and the node's one-row form agree on every row and leave the same
+    state: runs across the two parts, NaN (never equal), -0.0 and 0.0 (equal)."""
+    p = build(SafetyParams, {'frozen_timeout_s': timeout_s})
+    rng = np.random.default_rng(3)
+    rows = np.repeat(rng.normal(size=(40, 3)), rng.integers(1, 30, size=40), axis=0)
+    rows[100:140] = math.nan
+    rows[200:230] = 0.0
+    rows[210:220, 1] = -0.0
+    half = len(rows) // 2
+    by_row, whole = FrozenRun(), FrozenRun()
+    want = [frozen_flag(r, p, by_row) for r in rows.tolist()]
+    got = np.concatenate([frozen_flags(rows[:half], p, whole), frozen_flags(rows[half:], p, whole)])
+    assert got.tolist() == want and any(want) == (timeout_s > 0.0) and not all(want)
+    assert (whole.last, whole.run) == (by_row.last, by_row.run)
 
 
 def test_inconsistent_limits_are_refused():

@@ -7,9 +7,9 @@ reading and deserializing every message of the input bag one by one, and the
 trial's own duration; then the ratios, a straight line fitted to replay time
 against trial length (fixed cost + cost per trial second, and how far the
 points fall from it), and where the replay's time goes (each phase timed
-alone, in this process: the replay itself draws its figures in a forked
-process while it writes the bag, and the second here if that process has not
-begun it by then). Best of --repeat runs each, interleaved.
+alone, in this process: the replay itself shares the figures and the bag's
+chunks with one forked process, the two meeting in the middle of the list).
+Best of --repeat runs each, interleaved.
 
 Both sides are timed warm, as a sweep of replays runs them: rosbags, numpy,
 matplotlib and ergoskel are imported before any timing. What a cold start

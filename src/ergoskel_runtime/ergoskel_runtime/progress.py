@@ -12,7 +12,7 @@ import sys
 
 from tqdm import tqdm
 
-# No monitor thread: the replay forks its figure process, and a fork beside a running
+# No monitor thread: the replay forks a helper process, and a fork beside a running
 # thread can deadlock the child.
 tqdm.monitor_interval = 0
 

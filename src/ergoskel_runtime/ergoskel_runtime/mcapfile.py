@@ -190,10 +190,11 @@ class McapPlan:
 
 @dataclasses.dataclass
 class BuiltChunk:
-    """One chunk record, compressed, and its message index records (channel id, record)."""
+    """One chunk record, compressed, and its message index records (channel id, record);
+    bytes, or memoryviews of them where another process left them in shared memory."""
 
-    record: bytes
-    indexes: list[tuple[int, bytes]]
+    record: bytes | memoryview
+    indexes: list[tuple[int, bytes | memoryview]]
     t0_ns: int
     t1_ns: int
     packed: int           # compressed bytes

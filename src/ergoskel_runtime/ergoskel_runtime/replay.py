@@ -98,7 +98,10 @@ class _ChunkSpace:
     MAX_BYTES = 1 << 30  # address space, not memory: only what is written takes pages
 
     def __init__(self, size: int) -> None:
-        self.mem = mmap.mmap(-1, min(max(size, 1), self.MAX_BYTES))  # anonymous, shared
+        try:
+            self.mem = mmap.mmap(-1, min(max(size, 1), self.MAX_BYTES))  # anonymous, shared
+        except OSError:  # no room to map it (strict overcommit): every chunk is pickled
+            self.mem = b''
         self.used = 0                           # in the forked process: bytes left so far
 
     def put(self, chunk: BuiltChunk) -> tuple | BuiltChunk:

@@ -4,6 +4,7 @@ import json
 import math
 import os
 import time
+import types
 
 import numpy as np
 import pytest
@@ -231,5 +232,16 @@ def test_chunks_past_the_shared_space_come_back_pickled(stoop_bag, tmp_path, mon
     summary, sig, _ = replay_module.replay_signals(stoop_bag, tmp_path / 'o')
     how = log.read_text().split()
     assert 'shared' in how and 'pickled' in how and how == sorted(how, reverse=True)
+    assert (tmp_path / 'o' / 'bag' / 'bag.mcap').read_bytes() == _one_process_bag(
+        sig, tmp_path / 'one' / 'bag')
+
+
+def test_no_shared_space_means_every_chunk_comes_back_pickled(stoop_bag, tmp_path, monkeypatch):
+    """Where the shared space cannot be mapped (strict overcommit), the replay goes on."""
+    def refused(*args, **kwargs):
+        raise OSError(12, 'Cannot allocate memory')
+    monkeypatch.setattr(replay_module, 'mmap', types.SimpleNamespace(mmap=refused))
+    monkeypatch.setattr(replay_module, 'FIGURES', (('a.png', _pid), ('b.png', _pid_slowly)))
+    summary, sig, _ = replay_module.replay_signals(stoop_bag, tmp_path / 'o')
     assert (tmp_path / 'o' / 'bag' / 'bag.mcap').read_bytes() == _one_process_bag(
         sig, tmp_path / 'one' / 'bag')

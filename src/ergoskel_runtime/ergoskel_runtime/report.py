@@ -37,13 +37,20 @@ def _why_undefined(key: str, value: float, sig: dict, t: np.ndarray) -> str:
     if key == 'sample_rate_hz':
         return 'fewer than two samples: no sample period'
     reasons = []
-    for name in _MADE_FROM.get(key, ()):
+    names = [name for name in _MADE_FROM.get(key, ()) if sig[name].size]
+    for name in names:
         bad = ~np.isfinite(sig[name])
         if np.any(bad):
             k = int(np.argmax(bad))
             reasons.append(f'{name} is not finite at {int(np.count_nonzero(bad))} of '
                            f'{bad.size} samples (first at t = {t[k]:.3f} s)')
-    return '; '.join(reasons) or f'it comes out {value} (no finite reading to take it from)'
+    if reasons:
+        return '; '.join(reasons)
+    if math.isinf(value) and names:
+        big = max(float(np.max(np.abs(sig[name]))) for name in names)
+        return (f'it comes out {value}: {" and ".join(names)} are finite but reach '
+                f'{big:.3g}, past what the number can hold')
+    return f'it comes out {value} (no finite reading to take it from)'
 
 
 def strict_numbers(summary: dict, sig: dict) -> dict:
@@ -57,6 +64,14 @@ def strict_numbers(summary: dict, sig: dict) -> dict:
             out[key] = None
             out[f'{key}_why'] = _why_undefined(key, value, sig, t)
     return out
+
+
+def _rms(x: np.ndarray) -> float:
+    """Root mean square; inf where the squares overflow (strict_numbers then says why)."""
+    if not x.size:
+        return math.nan
+    with np.errstate(over='ignore'):
+        return float(np.sqrt(np.mean(x ** 2)))
 
 
 def summarize(sig: dict, params) -> dict:
@@ -76,7 +91,7 @@ def summarize(sig: dict, params) -> dict:
         'peak_spring_torque_nm': float(np.max(sig['spring_torque_nm'])),
         'peak_command_torque_nm': float(np.max(sig['command_torque_nm'])),
         'peak_measured_torque_nm': float(np.max(sig['joint_torque_nm'])),
-        'tracking_rmse_nm': float(np.sqrt(np.mean(err ** 2))) if err.size else math.nan,
+        'tracking_rmse_nm': _rms(err),
         'tracking_max_abs_error_nm': float(np.max(np.abs(err))) if err.size else math.nan,
         'peak_current_a': float(np.max(np.abs(sig['current_a']))),
         'peak_current_command_a': float(np.max(np.abs(sig['current_cmd_a']))),

@@ -222,10 +222,10 @@ def frozen_flag(row, p: SafetyParams, state: FrozenRun) -> bool:
 def frozen_flags(rows: np.ndarray, p: SafetyParams, state: FrozenRun) -> np.ndarray:
     """:func:`frozen_flag` of each row of ``rows`` (one sample each), in order, on the whole
     array at once; ``state`` is left as the last row leaves it."""
-    rows = np.asarray(rows, dtype=float).reshape(len(rows), -1)
     n = len(rows)
     if p.frozen_timeout_s == 0.0 or n == 0:
         return np.zeros(n, dtype=bool)
+    rows = np.asarray(rows, dtype=float).reshape(n, -1)
     last = state.last
     same = np.empty(n, dtype=bool)
     same[0] = (last is not None and len(last) == rows.shape[1]

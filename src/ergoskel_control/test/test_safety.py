@@ -172,6 +172,12 @@ def test_frozen_flags_are_frozen_flag_row_by_row(timeout_s):
     assert (whole.last, whole.run) == (by_row.last, by_row.run)
 
 
+def test_no_rows_no_flags():
+    state = FrozenRun(last=(1.0,), run=4)
+    assert frozen_flags(np.zeros((0, 4)), P, state).tolist() == []
+    assert (state.last, state.run) == ((1.0,), 4)
+
+
 def test_inconsistent_limits_are_refused():
     with pytest.raises(ParamError, match='stop_ramp_s'):
         build(SafetyParams, {'stop_ramp_s': 0.01})             # 1152 A/s > 216 A/s

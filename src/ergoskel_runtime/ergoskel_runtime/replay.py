@@ -177,11 +177,10 @@ class _Outputs:
                  with_figures: bool) -> None:
         self._sig, self._bag = sig, bag
         chunks = [('chunk', j) for j in range(bag.mcap.chunk_count)]
-        names = [name for name, _ in FIGURES] if with_figures else []
-        self._tasks = ([('figure', 0)] + chunks + [('figure', k) for k in range(1, len(names))]
-                       if names else chunks)
+        figures = [('figure', k) for k in range(len(FIGURES) if with_figures else 0)]
+        self._tasks = figures[:1] + chunks + figures[1:]
         self._futures, self._pool = [], None
-        if not names or 'fork' not in multiprocessing.get_all_start_methods():
+        if not figures or 'fork' not in multiprocessing.get_all_start_methods():
             return
         ctx = multiprocessing.get_context('fork')
         self._taken = ctx.Array('b', len(self._tasks))
@@ -219,8 +218,8 @@ class _Outputs:
             progress('write', 1.0)
         chunks = [done[k] for k, (kind, _) in enumerate(self._tasks) if kind == 'chunk']
         pngs = {FIGURES[i][0]: done[k] for k, (kind, i) in enumerate(self._tasks)
-                if kind == 'figure'}
-        return chunks, {name: pngs[name] for name, _ in FIGURES if name in pngs}
+                if kind == 'figure'}   # the tasks hold the figures in their order
+        return chunks, pngs
 
 
 def input_gaps(inputs: dict, dt_s: float) -> list[dict]:

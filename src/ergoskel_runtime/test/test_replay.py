@@ -162,6 +162,25 @@ def _pid_slowly(sig, path):
     _pid(sig, path)
 
 
+def _chunk_count(bag, tmp_path):
+    """How many chunks the replay of ``bag`` writes."""
+    replay_module.replay_signals(bag, tmp_path / 'count', with_figures=False)
+    with open(tmp_path / 'count' / 'bag' / 'bag.mcap', 'rb') as f:
+        return make_reader(f).get_summary().statistics.chunk_count
+
+
+def _pid_once(log, lines):
+    """:func:`_pid`, once ``log`` holds ``lines`` lines: the other process has built every
+    chunk, however loaded the machine (a fixed sleep can run out first)."""
+    def draw(sig, path):
+        end = time.monotonic() + 60.0
+        while time.monotonic() < end and not (
+                log.exists() and len(log.read_text().splitlines()) >= lines):
+            time.sleep(0.01)
+        _pid(sig, path)
+    return draw
+
+
 def _one_process_bag(sig, path):
     """The replay's bag as write_bag writes it, every chunk built in this process."""
     params = replay_module.at_bag_rate(replay_module.GraphParams(), path,
@@ -187,8 +206,9 @@ def test_two_processes_meet_in_the_middle(stoop_bag, tmp_path, monkeypatch, slow
     the last figure, then the chunks from the back. Whoever is free builds the chunks
     the other has not begun, and the bag is the one one process writes, byte for byte."""
     log = tmp_path / 'chunks'
+    slowly = _pid_once(log, _chunk_count(stoop_bag, tmp_path))
     _noting_builds(monkeypatch, log)
-    first, last = (_pid_slowly, _pid) if slow == 'first_figure' else (_pid, _pid_slowly)
+    first, last = (slowly, _pid) if slow == 'first_figure' else (_pid, slowly)
     monkeypatch.setattr(replay_module, 'FIGURES', (('a.png', first), ('b.png', last)))
     summary, sig, _ = replay_module.replay_signals(stoop_bag, tmp_path / 'o')
     a, b = (int((tmp_path / 'o' / name).read_text()) for name in summary['figures'])
@@ -226,9 +246,10 @@ def test_chunks_past_the_shared_space_come_back_pickled(stoop_bag, tmp_path, mon
         with open(log, 'a') as f:
             f.write('pickled\n' if out is chunk else 'shared\n')
         return out
+    slowly = _pid_once(log, _chunk_count(stoop_bag, tmp_path))
     monkeypatch.setattr(replay_module._ChunkSpace, 'put', put_noted)
     monkeypatch.setattr(replay_module._ChunkSpace, 'MAX_BYTES', 3 << 20)
-    monkeypatch.setattr(replay_module, 'FIGURES', (('a.png', _pid), ('b.png', _pid_slowly)))
+    monkeypatch.setattr(replay_module, 'FIGURES', (('a.png', _pid), ('b.png', slowly)))
     summary, sig, _ = replay_module.replay_signals(stoop_bag, tmp_path / 'o')
     how = log.read_text().split()
     assert 'shared' in how and 'pickled' in how and how == sorted(how, reverse=True)

@@ -189,9 +189,15 @@ class _Outputs:
                                          initializer=_helper_process,
                                          initargs=(self._taken, self._tasks, sig, bag,
                                                    self._space))
-        # Once make() returns every future is done: the other process exits unwaited for.
-        stack.callback(self._pool.shutdown, wait=False, cancel_futures=True)
+        self._made = False
+        stack.callback(self._shut)
         self._futures = [self._pool.submit(_output_if_free, k) for k in range(len(self._tasks))]
+
+    def _shut(self) -> None:
+        """Once every output is made the other process exits unwaited for (7.5 ms). After a
+        failure it is waited for: tasks already queued to it still claim in the shared
+        array, whose memory the next replay's may reuse."""
+        self._pool.shutdown(wait=not self._made, cancel_futures=True)
 
     def make(self, progress: Progress | None = None) -> tuple[list[BuiltChunk], dict[str, bytes]]:
         """(the bag's chunks in order, every figure's PNG bytes by file name)."""
@@ -214,6 +220,7 @@ class _Outputs:
                 with self._taken.get_lock():
                     self._taken[:] = [1] * len(self._tasks)
             raise
+        self._made = True
         if progress is not None:
             progress('write', 1.0)
         chunks = [done[k] for k, (kind, _) in enumerate(self._tasks) if kind == 'chunk']

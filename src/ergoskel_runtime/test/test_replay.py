@@ -2,6 +2,7 @@
 
 import json
 import math
+import multiprocessing
 import os
 import time
 import types
@@ -266,3 +267,13 @@ def test_no_shared_space_means_every_chunk_comes_back_pickled(stoop_bag, tmp_pat
     summary, sig, _ = replay_module.replay_signals(stoop_bag, tmp_path / 'o')
     assert (tmp_path / 'o' / 'bag' / 'bag.mcap').read_bytes() == _one_process_bag(
         sig, tmp_path / 'one' / 'bag')
+
+
+def test_a_failed_replay_waits_for_the_other_process(stoop_bag, tmp_path, monkeypatch):
+    """After a failure, tasks already queued to the other process still run and claim in
+    the shared array, whose memory the next replay's may reuse: the failed replay returns
+    only once that process has gone (a successful one need not wait: nothing is left)."""
+    monkeypatch.setattr(replay_module, 'FIGURES', (('a.png', _pid_slowly), ('b.png', _fails)))
+    with pytest.raises(ValueError, match='cannot draw this'):
+        replay_module.replay(stoop_bag, tmp_path / 'failed')
+    assert multiprocessing.active_children() == []

@@ -27,6 +27,7 @@ import dataclasses
 import struct
 import zlib
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -392,6 +393,18 @@ class _Chunk:
     __slots__ = ('start', 'length', 't0', 't1', 'size', 'crc', 'compression', 'packed', 'hint')
 
 
+def _unpacked(data: bytes, c: _Chunk, what: str) -> bytes:
+    """Chunk ``c``'s records, decompressed and checked against its CRC (where it has one)."""
+    p, n_packed = c.packed
+    raw = _decompress(c.compression, data[p:p + n_packed], c.size, what)
+    if c.crc:
+        got = zlib.crc32(raw)
+        if got != c.crc:
+            raise McapError(f'{what}: CRC mismatch (stored 0x{c.crc:08x}, its data gives '
+                            f'0x{got:08x}): the chunk is damaged')
+    return raw
+
+
 def _walk(buf, start: int, end: int, what: str):
     """(opcode, body start, body end) of each record in buf[start:end], in order."""
     unpack = struct.unpack_from
@@ -581,39 +594,43 @@ def read_mcap(path: Path, wanted: Callable[[str], bool],
     def keep(cid):  # a channel not yet defined may be defined later, and be wanted
         return cid not in channels or wanted(channels[cid].topic)
 
-    # Chunks: CRC, size, records, time range.
+    # Chunks: CRC, size, records, time range. A thread unpacks the next chunk (zstd and
+    # zlib let go of the GIL) while this one is parsed, and computes the data-section CRC.
     views = []
     t_first = min((c.t0 for c in chunks), default=0)
-    for j, c in enumerate(chunks):
-        what = (f'chunk {j + 1} of {len(chunks)} (byte {c.start}, '
-                f'{_seconds(c.t0, t_first)} to {_seconds(c.t1, t_first)})')
-        p, n_packed = c.packed
-        raw = _decompress(c.compression, data[p:p + n_packed], c.size, what)
-        if c.crc:
-            got = zlib.crc32(raw)
-            if got != c.crc:
-                raise McapError(f'{what}: CRC mismatch (stored 0x{c.crc:08x}, its data gives '
-                                f'0x{got:08x}): the chunk is damaged')
-        elif 'chunks' not in unchecked:
-            unchecked.append('chunks')
+    whats = [f'chunk {j + 1} of {len(chunks)} (byte {c.start}, '
+             f'{_seconds(c.t0, t_first)} to {_seconds(c.t1, t_first)})'
+             for j, c in enumerate(chunks)]
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        ahead = pool.submit(_unpacked, data, chunks[0], whats[0]) if chunks else None
+        data_crc_got = (pool.submit(zlib.crc32, memoryview(data)[:data_end_at]) if data_crc
+                        else None)
+        for j, c in enumerate(chunks):
+            what = whats[j]
+            raw = ahead.result()
+            if j + 1 < len(chunks):  # one chunk ahead only: the chunks are not all kept
+                ahead = pool.submit(_unpacked, data, chunks[j + 1], whats[j + 1])
+            if not c.crc and 'chunks' not in unchecked:
+                unchecked.append('chunks')
 
-        def inner(op, a, b, what=what, raw=raw):
-            if op in (SCHEMA, CHANNEL):
-                define(raw, op, a, b, f'{what}, record at byte {a - 9}')
-            elif op not in (METADATA, ATTACHMENT) and op < 0x80:
-                raise McapError(f'{what}: a record of opcode 0x{op:02x} inside the chunk')
+            def inner(op, a, b, what=what, raw=raw):
+                if op in (SCHEMA, CHANNEL):
+                    define(raw, op, a, b, f'{what}, record at byte {a - 9}')
+                elif op not in (METADATA, ATTACHMENT) and op < 0x80:
+                    raise McapError(f'{what}: a record of opcode 0x{op:02x} inside the chunk')
 
-        starts = _message_starts(raw, what, inner, np.concatenate(c.hint) if c.hint
-                                 else np.zeros(0, np.int64))
-        arr = np.frombuffer(raw, np.uint8)
-        cid = _numbers(arr, starts + 9, '<u2')
-        log = _numbers(arr, starts + 15, '<u8')
-        if starts.size and (log.min() != c.t0 or log.max() != c.t1):
-            raise McapError(f'{what}: its messages are logged from {log.min()} to {log.max()} '
-                            f'ns, its header says {c.t0} to {c.t1} ns')
-        views.append(_kept(arr, starts, cid, log, keep))  # the chunk's records go now
-        if progress is not None:
-            progress((j + 1) / max(len(chunks), 1))
+            starts = _message_starts(raw, what, inner, np.concatenate(c.hint) if c.hint
+                                     else np.zeros(0, np.int64))
+            arr = np.frombuffer(raw, np.uint8)
+            cid = _numbers(arr, starts + 9, '<u2')
+            log = _numbers(arr, starts + 15, '<u8')
+            if starts.size and (log.min() != c.t0 or log.max() != c.t1):
+                raise McapError(f'{what}: its messages are logged from {log.min()} to '
+                                f'{log.max()} ns, its header says {c.t0} to {c.t1} ns')
+            views.append(_kept(arr, starts, cid, log, keep))  # the chunk's records go now
+            if progress is not None:
+                progress((j + 1) / max(len(chunks), 1))
+        data_crc_got = data_crc_got.result() if data_crc_got is not None else None
     if top_messages:
         arr = np.frombuffer(data, np.uint8)
         starts = np.array(top_messages, np.int64)
@@ -622,10 +639,10 @@ def read_mcap(path: Path, wanted: Callable[[str], bool],
 
     # After the chunks, which name where the damage is; this catches it anywhere else.
     if data_crc:
-        got = zlib.crc32(memoryview(data)[:data_end_at])
-        if got != data_crc:
+        if data_crc_got != data_crc:
             raise McapError(f'data-section CRC mismatch (stored 0x{data_crc:08x}, bytes give '
-                            f'0x{got:08x}): the file is damaged outside its chunks\' data')
+                            f'0x{data_crc_got:08x}): the file is damaged outside its chunks\' '
+                            f'data')
     else:
         unchecked.append('data section')
     _check_summary(data, summary_at, footer_at, summary_start, summary_offset_start,

@@ -190,6 +190,25 @@ def test_a_damaged_chunk_is_named_with_its_time_range(written, tmp_path):
             f'{(chunks[1].message_end_time - t0) * 1e-9:.3f} s)') in text
 
 
+def test_of_two_damaged_chunks_the_first_is_named(written, tmp_path):
+    # The next chunk is unpacked and checked on a thread while this one is parsed: its
+    # error must not overtake the one the chunk before it gives.
+    import shutil
+    bag = tmp_path / 'bag'
+    shutil.copytree(written[0], bag)
+    first, second = _records(bag, 0x06)[:2]
+    (f,) = bag.glob('*.mcap')
+    start = struct.unpack_from('<Q', f.read_bytes(), first + 9)[0]
+    _patch(bag, first + 9, struct.pack('<Q', start + 17_000_000))  # found when parsed
+    crc_at = second + 9 + 24
+    old = struct.unpack_from('<I', f.read_bytes(), crc_at)[0]
+    _patch(bag, crc_at, struct.pack('<I', old ^ 1))                # found when unpacked
+    with pytest.raises(BagError) as err:
+        read_topics(bag, [T.MOTOR_JOINT])
+    assert 'chunk 1 of 3' in str(err.value) and f'header says {start + 17_000_000} to ' \
+        in str(err.value)
+
+
 def test_no_crc_is_read_with_one_notice(written):
     ref = written[1]
     # A handler of its own on the logger: under colcon test on Jazzy, caplog's root

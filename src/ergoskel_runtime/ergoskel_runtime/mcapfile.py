@@ -165,7 +165,6 @@ class McapPlan:
     channels: Sequence[ChannelOut]
     metadata: dict[str, dict]
     library: str
-    schemas: dict[tuple, int]
     schema_recs: list[bytes]
     channel_recs: list[bytes]
     head_bytes: bytes
@@ -236,7 +235,7 @@ def plan_mcap(channels: Sequence[ChannelOut], metadata: dict[str, dict], library
         nxt = int(np.searchsorted(ends, base + CHUNK_BYTES, side='right')) + 1
         bounds.append(min(nxt, ends.size))
         base = int(ends[bounds[-1] - 1])
-    return McapPlan(channels, metadata, library, schemas,
+    return McapPlan(channels, metadata, library,
                     [r for r in head if r[0] == SCHEMA], [r for r in head if r[0] == CHANNEL],
                     head_bytes, cids, index, times, ends - lengths, ends, bounds)
 
@@ -327,7 +326,7 @@ def finish_mcap(path: Path, plan: McapPlan, chunks: Sequence[BuiltChunk]) -> Non
                            for k in range(1, n_channels + 1))
     times = plan.times
     span = (int(times.min()), int(times.max())) if times.size else (0, 0)
-    stats = record(STATISTICS, struct.pack('<QHIIIIQQI', int(counts.sum()), len(plan.schemas),
+    stats = record(STATISTICS, struct.pack('<QHIIIIQQI', int(counts.sum()), len(plan.schema_recs),
                                            n_channels, 0, len(plan.metadata), plan.chunk_count,
                                            *span, len(per_channel)) + per_channel)
     groups.append(record(SUMMARY_OFFSET, struct.pack('<BQQ', STATISTICS, pos, len(stats))))
@@ -480,11 +479,14 @@ def _rows(buf, at: np.ndarray, width: int) -> np.ndarray:
 
 
 def _kept(arr, starts: np.ndarray, cid: np.ndarray, log: np.ndarray, keep) -> tuple:
-    """(channel ids, log times, {channel id: (data sizes, data)}) of the messages starting at
-    ``starts`` of ``arr``, the data copied out for the channels that ``keep``: one row each
-    where they share a size, else bytes each. The records themselves can then go."""
+    """(channel ids, log times, {channel id: (data sizes, data)}, {channel id: message
+    count}) of the messages starting at ``starts`` of ``arr``, the data copied out for the
+    channels that ``keep``: one row each where they share a size, else bytes each. The
+    records themselves can then go."""
+    ids, n_each = np.unique(cid, return_counts=True)
+    counts = dict(zip(ids.tolist(), n_each.tolist()))
     kept = {}
-    for i in np.unique(cid).tolist():
+    for i in counts:
         if not keep(i):
             continue
         mine = starts[cid == i]
@@ -492,7 +494,7 @@ def _kept(arr, starts: np.ndarray, cid: np.ndarray, log: np.ndarray, keep) -> tu
         at = mine + MESSAGE_HEAD
         kept[i] = (n, _rows(arr, at, int(n[0])) if np.all(n == n[0]) else
                    [bytes(arr[a:a + k]) for a, k in zip(at.tolist(), n.tolist())])
-    return cid, log, kept
+    return cid, log, kept, counts
 
 
 def _seconds(t_ns: int, t0_ns: int) -> str:
@@ -698,9 +700,8 @@ def read_mcap(path: Path, wanted: Callable[[str], bool],
                                'no byte'))
 
     counts = {cid: 0 for cid in channels}
-    for cid, _, _ in views:
-        ids, n = np.unique(cid, return_counts=True)
-        for i, k in zip(ids.tolist(), n.tolist()):
+    for *_, per in views:
+        for i, k in per.items():
             if i not in channels:
                 raise McapError(f'{k} message(s) on channel {i}, which is never defined')
             counts[i] += k
@@ -714,7 +715,7 @@ def read_mcap(path: Path, wanted: Callable[[str], bool],
         if not wanted(ch.topic) or not ch.count:
             continue
         logs, sizes, pieces = [], [], []
-        for cid, log, kept in views:
+        for cid, log, kept, _ in views:
             if i in kept:
                 logs.append(log[cid == i])
                 sizes.append(kept[i][0])
@@ -779,7 +780,7 @@ def _check_index(chunks, chunk_index, msg_index_at, stats, channels, schemas, vi
             name = f'topic {channels[cid].topic}' if cid in channels else f'channel {cid}'
             raise McapError(f'{name}: {per.get(cid, 0)} messages in the statistics, '
                             f'{counted.get(cid, 0)} in the data')
-    logs = [log for _, log, _ in views if log.size]
+    logs = [log for _, log, *_ in views if log.size]
     span = (min(int(x.min()) for x in logs), max(int(x.max()) for x in logs)) if logs else (0, 0)
     checks = [('messages', total, sum(counted.values())), ('chunks', n_chunks, len(chunks)),
               ('channels', n_channels, len(channels)), ('schemas', n_schemas, len(schemas))]

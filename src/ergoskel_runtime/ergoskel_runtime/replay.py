@@ -102,7 +102,7 @@ class _ChunkSpace:
             self.mem = mmap.mmap(-1, min(max(size, 1), self.MAX_BYTES))  # anonymous, shared
         except OSError:  # no room to map it (strict overcommit): every chunk is pickled
             self.mem = b''
-        self.used = 0                           # in the forked process: bytes left so far
+        self.used = 0                           # in the forked process: bytes filled so far
 
     def put(self, chunk: BuiltChunk) -> tuple | BuiltChunk:
         """In the forked process: ``chunk``'s records stored here, and where they lie; the

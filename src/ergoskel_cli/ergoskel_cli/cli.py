@@ -5,10 +5,13 @@ from __future__ import annotations
 import argparse
 import importlib.metadata
 import importlib.util
+import math
 import sys
 from pathlib import Path
 
+from ergoskel_common.outputs import check_new
 from ergoskel_common.params import ParamError
+from ergoskel_common.refusal import QUOTE_CHARS, one_line, quote
 
 from ergoskel_runtime.bagio import BagError
 
@@ -27,8 +30,9 @@ def _replay(args) -> int:
     from ergoskel_runtime.replay import replay
     from ergoskel_runtime.report import human_summary
 
+    check_new(args.out, 'output folder')
+    faults = FaultSpec.parse_all(args.fault)
     params = GraphParams.from_yaml(args.params)
-    faults = [FaultSpec.parse(text) for text in args.fault]
     with PhaseBars() as bars:
         summary = replay(args.bag, args.out, params, None if args.quiet else bars, faults)
     print(human_summary(summary))
@@ -38,19 +42,16 @@ def _replay(args) -> int:
 
 
 def _synth(args) -> int:
-    from ergoskel_runtime.bagio import atomic_dir
+    from ergoskel_runtime.bagio import new_bag
     from ergoskel_trials.synth import LiftSpec, write_trial
 
+    out = check_new(args.out, 'bag folder')
     spec = LiftSpec(posture=args.posture, body_mass_kg=args.body_mass_kg,
                     height_m=args.height_m, load_kg=args.load_kg,
                     lift_duration_s=args.lift_duration_s, repetitions=args.repetitions,
                     rate_hz=args.rate_hz, seed=args.seed)
-    out = Path(args.out)
-    staging = out.parent / f'.{out.name}.synth'
-    with atomic_dir(staging) as tmp:
-        trial = write_trial(tmp / out.name, spec)
-        (tmp / out.name).rename(out)
-    staging.rmdir()  # emptied by the rename: the bag is in place, whole
+    with new_bag(out) as inner:
+        trial = write_trial(inner, spec)
     print(f'wrote {out}: {spec.posture}, {spec.load_kg:g} kg, {trial["t_s"].size} samples '
           f'at {spec.rate_hz:g} Hz')
     return 0
@@ -61,6 +62,7 @@ def _c3d2bag(args) -> int:
         raise ModuleNotFoundError("No module named 'ezc3d'", name='ezc3d')
     from ergoskel_trials.c3d import convert, load_map
 
+    check_new(args.out, 'bag folder')
     maps = load_map(args.marker_map) if args.marker_map else {}
     params = None  # the defaults, loaded only once the C3D is found worth converting
     if args.params:
@@ -94,13 +96,15 @@ def _library(args) -> int:
 
 
 def _calibrate(args) -> int:
+    from ergoskel_common.outputs import atomic_file
     from ergoskel_lab.calibrate import calibrate, format_report
     from ergoskel_runtime.config import params_yaml
     from ergoskel_runtime.graph import GraphParams
 
-    out = Path(args.out)
-    if out.exists():
-        raise BagError(f'{out}: exists; calibrate writes a new parameter file')
+    out = check_new(args.out, 'parameter file')
+    if not (args.sweep or args.weight_shift or args.lifts):
+        raise ValueError('calibrate: no bags given: give --sweep, --weight-shift or --lifts '
+                         '(it would write the defaults)')
     base = GraphParams.from_yaml(args.params)
     params, fit = calibrate(args.sweep, args.weight_shift, args.lifts, base, args.order)
     _note_replaced(base, [n for n in base.given if _value(params, n) != _value(base, n)],
@@ -108,9 +112,7 @@ def _calibrate(args) -> int:
     print(format_report(fit))
     made = ('Made by `ergoskel calibrate` from ' + ', '.join(
         str(b) for b in [args.sweep, args.weight_shift, *args.lifts] if b))
-    tmp = out.with_name(f'.{out.name}.partial')
-    tmp.write_text(params_yaml(params, made))
-    tmp.replace(out)
+    atomic_file(out, params_yaml(params, made), 'parameter file')
     print(f'wrote {out}')
     return 0
 
@@ -131,6 +133,7 @@ def _validate(args) -> int:
     from ergoskel_runtime.graph import GraphParams
     from ergoskel_lab.validate import validate
 
+    check_new(args.out, 'report folder')
     results = validate(_lift_bags(args.bags), args.out, GraphParams.from_yaml(args.params))
     for a in results:
         print(f'{a.name:>5}: bias {a.mean_diff:+.4g} {a.unit}, limits of agreement '
@@ -144,6 +147,7 @@ def _experiments(args) -> int:
     from ergoskel_lab.experiments import ASSISTS, experiments
     from ergoskel_runtime.graph import GraphParams
 
+    check_new(args.out, 'report folder')
     params = GraphParams.from_yaml(args.params)
     _note_replaced(params, ['required_torque.assist_percent'],
                    f'by each of {", ".join(f"{a:g}" for a in ASSISTS)} % in turn')
@@ -178,9 +182,42 @@ def _fault_sweep(args) -> int:
     return 1 if any(r.violations for r in results) else 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse, refusing in one line (the usage is one ``-h`` away)."""
+
+    def error(self, message):
+        words = (w if len(w) <= QUOTE_CHARS else w[:QUOTE_CHARS - 3] + '...'
+                 for w in message.split())
+        self.exit(2, one_line(f'{self.prog}: error: {" ".join(words)}') + '\n')
+
+
+def _ranged(kind: type, low=None, high=None, low_open: bool = False):
+    """An argparse type: a finite ``kind`` (int or float) within [low, high] ((low, high] with
+    ``low_open``), refused otherwise with the range it must be in."""
+    lo = '' if low is None else f'{"(" if low_open else "["}{low}'
+    where = (f'in {lo}, {high}]' if low is not None and high is not None else
+             f'{">" if low_open else ">="} {low}' if low is not None else f'<= {high}')
+
+    def parse(text: str):
+        try:
+            value = kind(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f'{quote(text)} is not {"an integer" if kind is int else "a number"}') from None
+        if not math.isfinite(value) or (low is not None and (value < low or (
+                low_open and value == low))) or (high is not None and value > high):
+            raise argparse.ArgumentTypeError(f'must be {where}, not {quote(text)}')
+        return value
+
+    return parse
+
+
+_JOBS = _ranged(int, 1, 256)
+
+
 def _sweep_options(p) -> None:
     """Where a sweep's runs go: ergoskel_runtime.sweep.Runner."""
-    p.add_argument('--jobs', type=int, metavar='N',
+    p.add_argument('--jobs', type=_JOBS, metavar='N',
                    help='worker processes on this machine (default: every core; 1 = serial)')
     p.add_argument('--scheduler', metavar='tcp://HOST:PORT',
                    help='send the runs to this dask.distributed scheduler instead; the bags '
@@ -191,6 +228,7 @@ def _tune(args) -> int:
     from ergoskel_lab.tune import tune
     from ergoskel_runtime.graph import GraphParams
 
+    check_new(args.out, 'report folder')
     r = tune(_lift_bags(args.bags), args.out, GraphParams.from_yaml(args.params),
              args.assist, args.derivative, args.schedule, args.grid, args.max_evals,
              args.jobs, args.scheduler)
@@ -213,15 +251,17 @@ def _add_tune(command) -> None:
     p.add_argument('-o', '--out', required=True,
                    help='report folder; must not exist or be empty')
     p.add_argument('--params', help='starting parameter YAML (default: the defaults)')
-    p.add_argument('--assist', type=float, nargs='+', default=[25.0, 50.0, 75.0, 100.0],
-                   metavar='PERCENT', help='assist levels (default 25 50 75 100)')
+    p.add_argument('--assist', type=_ranged(float, 0, 100, low_open=True), nargs='+',
+                   default=[25.0, 50.0, 75.0, 100.0], metavar='PERCENT',
+                   help='assist levels, each in (0, 100] (default 25 50 75 100)')
     p.add_argument('--derivative', action='store_true',
                    help='search kd and the derivative filter too (default: kp and ki)')
     p.add_argument('--schedule', action='store_true',
                    help='also tune each assist level on its own: a gain schedule')
-    p.add_argument('--grid', type=int, default=6, help='grid points per gain (default 6)')
-    p.add_argument('--max-evals', type=int, default=40,
-                   help='Nelder-Mead evaluations after the grid (default 40)')
+    p.add_argument('--grid', type=_ranged(int, 2, 20), default=6,
+                   help='grid points per gain, 2-20 (default 6)')
+    p.add_argument('--max-evals', type=_ranged(int, 0, 500), default=40,
+                   help='Nelder-Mead evaluations after the grid, 0-500 (default 40)')
     _sweep_options(p)
     p.set_defaults(func=_tune)
 
@@ -240,7 +280,9 @@ EXTRAS = {'ezc3d': 'C3D import needs ezc3d: pip install ezc3d'}
 
 def parser() -> argparse.ArgumentParser:
     """The command line: every subcommand with its arguments and one example."""
-    ap = argparse.ArgumentParser(prog='ergoskel', description=__doc__)
+    from ergoskel_trials.synth import SPEC_RANGES
+
+    ap = _Parser(prog='ergoskel', description=__doc__)
     ap.add_argument('--version', action='version',
                     version=f'%(prog)s {importlib.metadata.version("ergoskel_cli")}')
     sub = ap.add_subparsers(dest='command', required=True)
@@ -267,13 +309,13 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('out', help='bag folder to create')
     p.add_argument('--posture', default='stoop',
                    choices=('stoop', 'semi_squat', 'squat', 'weight_shift'))
-    p.add_argument('--body-mass-kg', type=float, default=78.0)
-    p.add_argument('--height-m', type=float, default=1.75)
-    p.add_argument('--load-kg', type=float, default=10.0)
-    p.add_argument('--lift-duration-s', type=float, default=1.2)
-    p.add_argument('--repetitions', type=int, default=1)
-    p.add_argument('--rate-hz', type=float, default=1000.0)
-    p.add_argument('--seed', type=int, default=0)
+    for name, default in (('body_mass_kg', 78.0), ('height_m', 1.75), ('load_kg', 10.0),
+                          ('lift_duration_s', 1.2), ('repetitions', 1), ('rate_hz', 1000.0),
+                          ('seed', 0)):
+        low, high = SPEC_RANGES[name]
+        p.add_argument('--' + name.replace('_', '-'), default=default,
+                       type=_ranged(type(default), low, high),
+                       help=f'{low}-{high} (default {default})')
     p.set_defaults(func=_synth)
 
     p = command('c3d2bag', 'a motion-capture C3D (markers; plates, insole and angle channels if '
@@ -283,8 +325,9 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('out', help='bag folder to create')
     p.add_argument('--marker-map', help='YAML {markers: {RSHO: label, ...}, analogs: '
                                         '{voltage0: label, ...}} for labels the rules miss')
-    p.add_argument('--plate', type=int, help='force platform (C3D) or plate (CSV) index '
-                                             '(default: the most loaded)')
+    p.add_argument('--plate', type=_ranged(int, 0, 999),
+                   help='force platform (C3D) or plate (CSV) index, from 0 (default: the most '
+                        'loaded)')
     p.add_argument('--plate-csv', help='take the force plate from this CSV (time, force, COP '
                                        'in the C3D lab axes)')
     p.add_argument('--plate-columns', help='name the CSV columns: time=C,fx=C,fy=C,fz=C,copx=C,'
@@ -296,8 +339,8 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--no-plate', action='store_true', help='ignore the C3D force platforms')
     p.add_argument('--axes', help='lab axes pointing anterior and up, e.g. "x,z" or "-y,z" '
                                   '(default: found from the motion)')
-    p.add_argument('--rate', type=float, default=1000.0,
-                   help='controller rate the bag is resampled to, Hz (default 1000)')
+    p.add_argument('--rate', type=_ranged(float, 50, 10000), default=1000.0,
+                   help='controller rate the bag is resampled to, 50-10000 Hz (default 1000)')
     p.add_argument('--params', help='the graph\'s parameter YAML: its insole calibration makes '
                                     'the virtual insole')
     p.add_argument('--reference-moment', metavar='CSV',
@@ -343,7 +386,7 @@ def parser() -> argparse.ArgumentParser:
                 'ergoskel compare out/live out/stoop/bag')
     p.add_argument('recording', help='bag recorded from the live graph (ros2 bag record)')
     p.add_argument('reference', help='output bag of ergoskel replay on the same input')
-    p.add_argument('--tolerance', type=float, default=1e-9,
+    p.add_argument('--tolerance', type=_ranged(float, 0, None, low_open=True), default=1e-9,
                    help='largest difference accepted; the graph computes in float64 like the '
                         'replay, so any difference is an ordering bug (default 1e-9)')
     p.set_defaults(func=_compare)
@@ -369,8 +412,12 @@ def main(argv=None) -> int:
     args = parser().parse_args(argv)
     try:
         return args.func(args)
-    except (BagError, ParamError, ValueError) as exc:  # FaultError is a ValueError
-        print(f'ergoskel: error: {" ".join(str(exc).split())}', file=sys.stderr)  # one line
+    except (BagError, ParamError, ValueError) as exc:  # FaultError, OutputError: ValueErrors
+        print(one_line(f'ergoskel: error: {exc}'), file=sys.stderr)
+        return 2
+    except OSError as exc:  # the machine refused a read or a write the checks could not foresee
+        where = f'{exc.filename}: ' if exc.filename else ''
+        print(one_line(f'ergoskel: error: {where}{exc.strerror or exc}'), file=sys.stderr)
         return 2
     except ModuleNotFoundError as exc:
         if exc.name not in EXTRAS:

@@ -40,6 +40,7 @@ from yaml.resolver import BaseResolver
 from yaml.scanner import Scanner
 
 from .params import ParamError, build, infos, read_text
+from .refusal import QUOTE_CHARS, listing, quote
 
 PARAMS_KEY = 'ros__parameters'
 _STR_TAG = 'tag:yaml.org,2002:str'
@@ -162,8 +163,12 @@ def ros_type(value: Any) -> str:
 
 
 def type_error(name: str, value: Any, expected: str) -> str:
-    """rclpy's ``InvalidParameterTypeException`` text, word for word."""
-    return (f"Trying to set parameter '{name}' to '{value}' of type '{ros_type(value)}', "
+    """rclpy's ``InvalidParameterTypeException`` text, word for word, but for a value of over
+    :data:`~ergoskel_common.refusal.QUOTE_CHARS` characters, which is cut."""
+    text = str(value)
+    if len(text) > QUOTE_CHARS:
+        text = text[:QUOTE_CHARS - 3] + '...'
+    return (f"Trying to set parameter '{name}' to '{text}' of type '{ros_type(value)}', "
             f"expecting type '{expected}': {name}")
 
 
@@ -211,10 +216,11 @@ def _valid_node_name(name: str) -> str | None:
         if token == '':
             return 'it contains a repeated forward slash'
         if token not in ('*', '**') and not _NAME_TOKEN.fullmatch(token):
-            return (f'namespace token {token!r} is not alphanumerics or _ (not starting with '
-                    f'a digit)')
+            return (f'namespace token {quote(token)} is not alphanumerics or _ (not '
+                    f'starting with a digit)')
     if node not in ('*', '**') and not (_NAME_TOKEN.fullmatch(node) and len(node) <= 255):
-        return f'node name {node!r} is not alphanumerics or _ (not starting with a digit)'
+        return (f'node name {quote(node)} is not alphanumerics or _ (not starting with '
+                f'a digit)')
     return None
 
 
@@ -244,7 +250,7 @@ class _Reader:
                 node_name = '/'.join(namespace)
                 why = _valid_node_name(node_name)
                 if why:
-                    self.fail(k, f'invalid node name {node_name!r}: {why}')
+                    self.fail(k, f'invalid node name {quote(node_name)}: {why}')
                 # Keyed as written: rcl keeps 'pid' and '/pid' apart, in first-seen order.
                 params = self.entries.setdefault(node_name, {})
                 if isinstance(v, MappingNode):
@@ -254,7 +260,7 @@ class _Reader:
             elif isinstance(v, MappingNode):
                 self.nodes(v, namespace + [name])
             else:
-                self.fail(v, f'a value before {PARAMS_KEY} (under {name!r}): expected node '
+                self.fail(v, f'a value before {PARAMS_KEY} (under {quote(name)}): expected node '
                              f'names, then {PARAMS_KEY}')
 
     def params(self, mapping, prefix: str, out: dict) -> None:
@@ -262,7 +268,7 @@ class _Reader:
             name = prefix + self.key(k)
             if isinstance(v, MappingNode):
                 if not v.value:
-                    self.fail(v, f'parameter {name!r} has no value (an empty mapping)')
+                    self.fail(v, f'parameter {quote(name)} has no value (an empty mapping)')
                 self.params(v, name + '.', out)
             elif isinstance(v, SequenceNode):
                 out[name] = (self.sequence(v, name), _line(v))
@@ -276,15 +282,16 @@ class _Reader:
 
     def sequence(self, node, name: str) -> list:
         if not node.value:
-            self.fail(node, f'parameter {name!r} is an empty list, which has no type in ROS')
+            self.fail(node, f'parameter {quote(name)} is an empty list, which has no type in '
+                            f'ROS')
         items = []
         for item in node.value:
             if not isinstance(item, ScalarNode):
-                self.fail(item, f'parameter {name!r}: a list may hold only plain values')
+                self.fail(item, f'parameter {quote(name)}: a list may hold only plain values')
             items.append(self.value(item))
             if ros_type(items[0]) != ros_type(items[-1]):
-                self.fail(item, f'parameter {name!r}: a list must hold values of one type '
-                                f'({items[-1]!r} is {ros_type(items[-1])}, the first is '
+                self.fail(item, f'parameter {quote(name)}: a list must hold values of one type '
+                                f'({quote(items[-1])} is {ros_type(items[-1])}, the first is '
                                 f'{ros_type(items[0])})')
         return items
 
@@ -361,12 +368,12 @@ def load_nodes(path: str | Path, classes: Mapping[str, type]) -> tuple[dict[str,
         targets = [node for node in classes if matches(entry, '/' + node)]
         if not targets:
             raise ParamError(f'{path}: no node is called {entry}; the nodes are '
-                             f'{", ".join("/" + n for n in classes)}')
+                             f'{listing("/" + n for n in classes)}')
         for name, (value, line) in params.items():
             takers = [n for n in targets if name in declared[n]]
             if not takers:
-                known = ', '.join(declared[targets[0]]) if len(targets) == 1 else ''
-                raise ParamError(f'{path}: line {line}: {entry} has no parameter {name!r}'
+                known = listing(declared[targets[0]]) if len(targets) == 1 else ''
+                raise ParamError(f'{path}: line {line}: {entry} has no parameter {quote(name)}'
                                  + (f'; its parameters: {known}' if known else ''))
             for n in takers:
                 merged[n][name] = (value, line)

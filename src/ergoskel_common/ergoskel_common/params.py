@@ -27,6 +27,8 @@ from typing import Any, TypeVar
 
 import yaml
 
+from .refusal import listing, quote
+
 T = TypeVar('T')
 
 
@@ -91,24 +93,24 @@ def _coerce(info: ParamInfo, value: Any) -> Any:
     default = info.default
     if isinstance(default, bool):
         if not isinstance(value, bool):
-            raise ParamError(f'{info.name}: expected true/false, got {value!r}')
+            raise ParamError(f'{info.name}: expected true/false, got {quote(value)}')
         return value
     if isinstance(default, str):
         if not isinstance(value, str):
-            raise ParamError(f'{info.name}: expected a string, got {value!r}')
+            raise ParamError(f'{info.name}: expected a string, got {quote(value)}')
         if info.choices is not None and value not in info.choices:
-            raise ParamError(f'{info.name} must be one of {", ".join(info.choices)}, '
-                             f'got {value!r}')
+            raise ParamError(f'{info.name} must be one of {listing(info.choices)}, '
+                             f'got {quote(value)}')
         return value
     if isinstance(default, tuple):
         if not isinstance(value, (list, tuple)) or isinstance(value, str):
-            raise ParamError(f'{info.name}: expected a list of numbers, got {value!r}')
+            raise ParamError(f'{info.name}: expected a list of numbers, got {quote(value)}')
         if len(value) != len(default):
             raise ParamError(f'{info.name}: expected {len(default)} numbers, got {len(value)}')
         return tuple(_check_float(info, v) for v in value)
     if isinstance(default, int):
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ParamError(f'{info.name}: expected an integer, got {value!r}')
+            raise ParamError(f'{info.name}: expected an integer, got {quote(value)}')
         _check_range(info, float(value))
         return value
     return _check_float(info, value)
@@ -116,7 +118,7 @@ def _coerce(info: ParamInfo, value: Any) -> Any:
 
 def _check_float(info: ParamInfo, value: Any) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ParamError(f'{info.name}: expected a number, got {value!r}')
+        raise ParamError(f'{info.name}: expected a number, got {quote(value)}')
     value = float(value)
     if not math.isfinite(value):
         raise ParamError(f'{info.name}: must be finite, got {value}')
@@ -141,8 +143,8 @@ def build(cls: type[T], values: Mapping[str, Any] | None = None, base: T | None 
     known = {i.name: i for i in infos(cls)}
     unknown = sorted(set(values) - set(known))
     if unknown:
-        raise ParamError(f'unknown parameter(s) {", ".join(unknown)} for {cls.__name__}; '
-                         f'known: {", ".join(known)}')
+        raise ParamError(f'unknown parameter(s) {listing(unknown)} for {cls.__name__}; '
+                         f'known: {listing(known)}')
     start = base if base is not None else cls()
     merged = {name: getattr(start, name) for name in known}
     for name, value in values.items():
@@ -161,17 +163,38 @@ _NOT_TEXT = re.compile('[^\x09\x0A\x0D\x20-\x7E\x85\xA0-\uD7FF\uE000-\uFFFD'
                        '\U00010000-\U0010FFFF]')
 
 
-def read_text(path: Path, what: str, error: type[Exception]) -> str:
-    """The text of ``path``; an unreadable or binary file raises ``error`` with one line naming
-    the file, ``what`` it is, and the first byte that is not text.
+# The largest text file read whole (a parameter file, a label map): the bundled parameter
+# file is 13 kB, and the YAML reader, pure Python to see what rcl sees, takes ~0.4 s here at
+# this size, so no file under it takes long and every file over it is refused at once.
+MAX_TEXT_BYTES = 128 * 1024
+
+
+def read_bytes(path: Path, what: str, error: type[Exception], max_bytes: int) -> bytes:
+    """The bytes of the regular file ``path``, at most ``max_bytes`` of them; else ``error``
+    in one line naming the file and the limit. Only a regular file is read (a FIFO or a
+    device could block or never end)."""
+    try:
+        if not path.is_file():
+            raise error(f'{path}: no such {what}' if not path.exists() else
+                        f'{path}: {what} is not a regular file')
+        with open(path, 'rb') as f:
+            data = f.read(max_bytes + 1)
+    except OSError as exc:
+        raise error(f'{path}: cannot read {what} ({exc.strerror or exc})') from None
+    if len(data) > max_bytes:
+        raise error(f'{path}: {what} is over the limit of {max_bytes} bytes')
+    return data
+
+
+def read_text(path: Path, what: str, error: type[Exception],
+              max_bytes: int = MAX_TEXT_BYTES) -> str:
+    """The text of ``path`` (:func:`read_bytes`); a binary file raises ``error`` with one
+    line naming the file, ``what`` it is, and the first byte that is not text.
 
     Encodings as libyaml takes them: UTF-16 after its byte-order mark, else
     UTF-8 (an optional BOM skipped).
     """
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise error(f'{path}: cannot read {what} ({exc.strerror or exc})') from None
+    data = read_bytes(Path(path), what, error, max_bytes)
     utf16 = data[:2] in (codecs.BOM_UTF16_LE, codecs.BOM_UTF16_BE)
     encoding = 'utf-16' if utf16 else 'utf-8-sig'
     try:
@@ -190,12 +213,32 @@ def read_text(path: Path, what: str, error: type[Exception]) -> str:
     return text
 
 
+class _UniqueKeys(yaml.SafeLoader):
+    """PyYAML's safe schema, refusing a key given twice in one mapping (YAML says keys are
+    unique; PyYAML would keep the last). Pure Python: its recursion is bounded."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            if not isinstance(key_node, yaml.ScalarNode):
+                continue  # a list or mapping as a key: the base refuses it as unhashable
+            key = self.construct_object(key_node, deep=True)
+            if key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f'key {quote(key)} given twice', key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
 def read_yaml(path: Path, what: str, error: type[Exception]):
-    """The YAML document in ``path`` (PyYAML's safe schema); an unreadable, binary or malformed
-    file raises ``error`` with one line naming the file, ``what`` it is, and where it breaks."""
+    """The YAML document in ``path`` (PyYAML's safe schema, each key once); an unreadable,
+    binary, over-long, too deeply nested or malformed file raises ``error`` with one line
+    naming the file, ``what`` it is, and where it breaks."""
     text = read_text(path, what, error)
     try:
-        return yaml.safe_load(text)
+        return yaml.load(text, Loader=_UniqueKeys)
+    except RecursionError:
+        raise error(f'{path}: {what} nests lists or mappings too deeply') from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, 'problem_mark', None)
         where = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''

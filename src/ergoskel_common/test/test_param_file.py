@@ -272,5 +272,5 @@ def test_utf16_and_utf8_with_a_byte_order_mark_are_read_as_libyaml_reads_them(tm
 
 
 def test_missing_file(tmp_path):
-    with pytest.raises(ParamError, match='none.yaml: cannot read parameter file'):
+    with pytest.raises(ParamError, match='none.yaml: no such parameter file'):
         load_yaml(tmp_path / 'none.yaml')

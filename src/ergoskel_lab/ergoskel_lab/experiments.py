@@ -25,8 +25,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ergoskel_common.outputs import atomic_dir, check_new
 from ergoskel_estimation.required_torque import SEED_MODEL
-from ergoskel_runtime.bagio import atomic_dir
 from ergoskel_runtime.graph import GraphParams, run
 from ergoskel_runtime.replay import at_bag_rate
 from ergoskel_runtime.report import png_bytes, pyplot, save_png, strict_numbers, summarize, \
@@ -167,6 +167,7 @@ def experiments(bags: Sequence[str | Path], out_dir: str | Path,
     The runs, then the figures, go out as :class:`ergoskel_runtime.sweep.Runner` sends
     them (``jobs`` processes, or the Dask ``scheduler``); the table and the files are the same.
     """
+    check_new(out_dir, 'report folder')  # before the runs, not after them
     params = params or GraphParams()
     bags = [Path(bag).absolute() for bag in bags]
     for bag in bags:

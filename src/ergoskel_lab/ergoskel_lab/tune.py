@@ -41,7 +41,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import minimize
 
-from ergoskel_runtime.bagio import atomic_dir
+from ergoskel_common.outputs import atomic_dir
 from ergoskel_runtime.config import params_yaml
 from ergoskel_runtime.graph import GraphParams, run
 from ergoskel_runtime.replay import at_bag_rate
@@ -237,7 +237,7 @@ def tune(bags: Sequence[str | Path], out_dir: str | Path, params: GraphParams | 
          scheduler: str | None = None) -> TuneResult:
     """Search the PID gains; write tuned.yaml (and tuned_assist_<a>.yaml), tune.md, .json, PNGs.
 
-    ``out_dir`` must not exist or be empty; it is written whole or not at all.
+    ``out_dir`` must not exist (:func:`ergoskel_common.outputs.check_new`); it is written whole or not at all.
     """
     params = params or GraphParams()
     bags = [Path(b).absolute() for b in bags]

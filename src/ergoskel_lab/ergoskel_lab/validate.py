@@ -37,12 +37,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ergoskel_common.outputs import atomic_dir
 from ergoskel_estimation import hd, kinematics
 from ergoskel_sensing import cop, insole
 
 from ergoskel_runtime import topics as T
 from ergoskel_runtime.align import held_index, in_stamp_order
-from ergoskel_runtime.bagio import BagError, atomic_dir, read_topics
+from ergoskel_runtime.bagio import BagError, read_topics
 from ergoskel_runtime.graph import GraphParams
 from ergoskel_runtime.report import pyplot
 

@@ -127,10 +127,12 @@ def test_tune_refuses_an_existing_output_and_a_bad_job_count(short_trial, tmp_pa
     (tmp_path / 'full' / 'x').write_text('keep')
     assert main(['tune', str(short_trial), '--out', str(tmp_path / 'full'), '--grid', '2',
                  '--max-evals', '0']) == 2
-    assert 'output folder exists and is not empty' in capsys.readouterr().err
+    assert 'full: exists; report folder must be a new path' in capsys.readouterr().err
     assert (tmp_path / 'full' / 'x').read_text() == 'keep'
-    assert main(['tune', str(short_trial), '--out', str(tmp_path / 'o'), '--jobs', '0']) == 2
-    assert '--jobs 0: must be at least 1' in capsys.readouterr().err
+    with pytest.raises(SystemExit) as done:
+        main(['tune', str(short_trial), '--out', str(tmp_path / 'o'), '--jobs', '0'])
+    assert done.value.code == 2
+    assert "argument --jobs: must be in [1, 256], not '0'" in capsys.readouterr().err
     assert not (tmp_path / 'o').exists()
 
 

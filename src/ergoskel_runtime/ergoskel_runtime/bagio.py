@@ -10,8 +10,8 @@ the file. A bag whose writer left out the CRCs is read with one notice, on the
 
 Writing interleaves the topics sample by sample, so the file is in time order
 as ``ros2 bag record`` would leave it, and writes ``metadata.yaml`` beside it as
-rosbags does. An output bag is written into a temporary sibling folder and
-renamed into place only once it is complete.
+rosbags does. Callers write it inside
+:func:`ergoskel_common.outputs.atomic_dir`, so it lands whole or not at all.
 """
 
 from __future__ import annotations
@@ -19,15 +19,14 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import logging
-import os
-import shutil
-import tempfile
 from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 
 import numpy as np
 import yaml
 from rosbags.serde import SerdeError
+
+from ergoskel_common.outputs import atomic_dir
 
 from .codec import FieldError, FixedLayout, LayoutMismatch, get_field
 from .mcapfile import (BuiltChunk, ChannelOut, McapError, McapPlan, build_chunk, finish_mcap,
@@ -201,24 +200,16 @@ def read_topics(path: str | Path, topics: Sequence[Topic], progress: Progress | 
 
 
 @contextlib.contextmanager
-def atomic_dir(final: Path) -> Iterator[Path]:
-    """A temporary folder beside ``final``, renamed to it on success, removed on failure.
-
-    ``final`` must not exist, or be an empty folder.
-    """
-    final = Path(final)
-    if final.exists() and (not final.is_dir() or any(final.iterdir())):
-        raise BagError(f'{final}: output folder exists and is not empty')
-    final.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f'.{final.name}.', suffix='.partial', dir=final.parent))
-    try:
-        yield tmp
-        if final.exists():
-            final.rmdir()
-        os.replace(tmp, final)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+def new_bag(out: Path) -> Iterator[Path]:
+    """Where a writer that makes its bag folder itself (rosbags names the MCAP file after it)
+    writes the new bag ``out``: the bag lands at ``out`` whole, or nothing does."""
+    out = Path(out)
+    with atomic_dir(out, 'bag folder') as tmp:
+        inner = tmp / out.name
+        yield inner
+        for f in inner.iterdir():
+            f.rename(tmp / f.name)
+        inner.rmdir()
 
 
 def _rosbag2_metadata(file: Path, topics: Sequence[tuple[str, str, int]], t0: int, t1: int

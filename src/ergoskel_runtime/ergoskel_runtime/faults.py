@@ -22,6 +22,12 @@ trial's first insole sample); TARGET is ``insole`` (/insole/right/voltage) or
 
 The graph reads the faulted topics; the simulated motor still moves with the
 hip as it really moved (a broken encoder does not stop a hip).
+
+A fault that would do nothing is refused, not listed as injected: a window
+that starts before the trial or after its last insole sample, a ``rearm``
+with no e-stop or signal fault before it. A spec is at most
+:data:`MAX_SPEC_CHARS` characters, a run takes at most :data:`MAX_FAULTS`,
+and every time is finite and within :data:`MAX_TIME_S` of the start.
 """
 
 from __future__ import annotations
@@ -33,6 +39,7 @@ import numpy as np
 import yaml
 
 from ergoskel_common.params import ParamError
+from ergoskel_common.refusal import listing, quote
 
 from . import topics as T
 from .graph import GraphParams, Scheduled
@@ -41,6 +48,9 @@ TARGETS = {'insole': T.INSOLE_VOLTAGE.name, 'joints': T.JOINT_STATES.name}
 SIGNAL_KINDS = ('dropout', 'nan', 'spike', 'saturate', 'press', 'freeze', 'jump', 'reorder')
 SPIKE = {'insole': 50.0, 'joints': 50.0}  # V and rad, rad/s: far outside any range
 PRESS = 1.4  # voltage factor of a press: some 40 kg more on the foot, no sensor saturated
+MAX_SPEC_CHARS = 200
+MAX_FAULTS = 64
+MAX_TIME_S = 86400.0  # a start, span or clock jump beyond a day is no fault of a lift
 
 _SIGNAL = re.compile(r'^(?P<kind>[a-z]+):(?P<target>[a-z]+)@(?P<start>[-+0-9.eE]+)'
                      r'\+(?P<span>[-+0-9.eE]+)$')
@@ -66,32 +76,67 @@ class FaultSpec:
     values: tuple = ()
 
     @classmethod
+    def parse_all(cls, texts) -> list[FaultSpec]:
+        """Every ``--fault`` of a run, parsed; at most :data:`MAX_FAULTS` of them."""
+        texts = list(texts)
+        if len(texts) > MAX_FAULTS:
+            raise FaultError(f'--fault given {len(texts)} times; at most {MAX_FAULTS}')
+        return [cls.parse(text) for text in texts]
+
+    @classmethod
     def parse(cls, text: str) -> FaultSpec:
+        if len(text) > MAX_SPEC_CHARS:
+            raise FaultError(f'fault {quote(text)}: over the limit of {MAX_SPEC_CHARS} '
+                             'characters')
         text = text.strip()
         try:
             if m := _SIGNAL.match(text):
                 kind, target = m['kind'], m['target']
                 if kind not in SIGNAL_KINDS:
-                    raise FaultError(f'unknown fault kind {kind!r}; known: '
-                                     f'{", ".join(SIGNAL_KINDS)}, param, estop, rearm')
+                    raise FaultError(f'unknown fault kind {quote(kind)}; known: '
+                                     f'{listing(SIGNAL_KINDS + ("param", "estop", "rearm"))}')
                 if target not in TARGETS:
-                    raise FaultError(f'unknown target {target!r}; known: {", ".join(TARGETS)}')
+                    raise FaultError(f'unknown target {quote(target)}; known: '
+                                     f'{listing(TARGETS)}')
                 if kind in ('saturate', 'press') and target != 'insole':
                     raise FaultError(f'only the insole can {kind}')
-                span = float(m['span'])
+                span = _seconds(m['span'], 'the span after "+"')
                 if kind != 'jump' and span <= 0.0:
                     raise FaultError('the duration after "+" must be positive')
-                return cls(text, kind, float(m['start']), span, target)
+                return cls(text, kind, _seconds(m['start'], 'the start'), span, target)
             if m := _PARAM.match(text):
                 value = yaml.safe_load(m['value'])
-                return cls(text, 'param', float(m['start']), node=m['node'],
+                return cls(text, 'param', _seconds(m['start'], 'the start'), node=m['node'],
                            values=((m['name'], value),))
             if m := _EVENT.match(text):
-                return cls(text, m['kind'], float(m['start']))
+                return cls(text, m['kind'], _seconds(m['start'], 'the start'))
         except (ValueError, yaml.YAMLError) as exc:  # FaultError and float() alike
-            raise FaultError(f'fault {text!r}: {exc}') from None
-        raise FaultError(f'fault {text!r}: expected KIND:insole|joints@START+SPAN, '
+            raise FaultError(f'fault {quote(text)}: {" ".join(str(exc).split())}') from None
+        except RecursionError:
+            raise FaultError(f'fault {quote(text)}: its value nests too deeply') from None
+        raise FaultError(f'fault {quote(text)}: expected KIND:insole|joints@START+SPAN, '
                          f'param:NODE.NAME=VALUE@START, estop@START or rearm@START')
+
+
+def _seconds(text: str, what: str) -> float:
+    value = float(text)
+    if not abs(value) <= MAX_TIME_S:  # NaN too
+        raise FaultError(f'{what} {quote(text)} s is not within {MAX_TIME_S:g} s')
+    return value
+
+
+def _check_windows(faults, last_s: float) -> None:
+    """Refuse a fault that misses the trial (0 to ``last_s``, the last insole sample's time)
+    or a re-arm with nothing before it to re-arm from."""
+    for spec in faults:
+        if not 0.0 <= spec.start_s <= last_s:
+            raise FaultError(f'fault {quote(spec.text)}: starts at {spec.start_s:g} s, outside '
+                             f'the trial (0 to {last_s:.3f} s)')
+        if spec.kind == 'rearm' and not any(
+                f.start_s < spec.start_s and (f.kind == 'estop' or f.kind in SIGNAL_KINDS)
+                for f in faults):
+            raise FaultError(f'fault {quote(spec.text)}: nothing to re-arm from: no estop or '
+                             'signal fault before it')
 
 
 def _window(t: np.ndarray, start_ns: int, span_ns: int) -> np.ndarray:
@@ -139,9 +184,12 @@ def inject(inputs: dict, faults, params: GraphParams) -> tuple[dict, tuple[Sched
     """The inputs as the faulty sensors deliver them, and the scheduled events.
 
     ``inputs`` is left as it was. A parameter fault that the node would
-    refuse raises :class:`ParamError`, as ``ros2 param set`` would refuse it.
+    refuse raises :class:`ParamError`, as ``ros2 param set`` would refuse it;
+    a fault that would do nothing (module docstring), :class:`FaultError`.
     """
-    t0 = int(inputs[T.INSOLE_VOLTAGE.name]['stamp_ns'][0])
+    stamps = inputs[T.INSOLE_VOLTAGE.name]['stamp_ns']
+    t0 = int(stamps[0])
+    _check_windows(faults, (int(stamps[-1]) - t0) * 1e-9)
     sensed = dict(inputs)
     schedule = []
     for spec in faults:

@@ -13,10 +13,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ergoskel_common.outputs import atomic_dir, check_new
 from ergoskel_common.params import ParamError
 
 from . import topics as T
-from .bagio import (YAML_LOADER, BagError, BagPlan, Progress, atomic_dir, finish_bag, plan_bag,
+from .bagio import (YAML_LOADER, BagError, BagPlan, Progress, finish_bag, plan_bag,
                     read_topics)
 from .graph import GraphParams, output_streams, run
 from .mcapfile import BuiltChunk, build_chunk
@@ -253,7 +254,7 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
     """:func:`replay`, returning the summary, every signal, and the bag's clean inputs."""
     from .faults import inject
 
-    bag, out = Path(bag), Path(out)
+    bag, out = Path(bag), check_new(out, 'output folder')  # before any work
     params = params or GraphParams()
     with contextlib.ExitStack() as stack:
         inputs = read_topics(bag, T.REQUIRED_INPUTS, progress)

@@ -5,6 +5,7 @@ import hashlib
 import numpy as np
 import pytest
 
+from ergoskel_common.outputs import OutputError
 from ergoskel_common.params import ParamError
 from ergoskel_runtime import topics as T
 from ergoskel_runtime.bagio import BagError, read_topics, write_bag
@@ -80,7 +81,7 @@ def test_existing_output_is_not_touched(stoop_bag, tmp_path):
     out = tmp_path / 'out'
     out.mkdir()
     (out / 'keep.txt').write_text('mine')
-    with pytest.raises(BagError, match='exists and is not empty'):
+    with pytest.raises(OutputError, match='out: exists; output folder must be a new path'):
         replay(stoop_bag, out)
     assert [p.name for p in out.iterdir()] == ['keep.txt']
 

@@ -29,13 +29,16 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from ergoskel_common.params import ParamError, read_yaml
+from ergoskel_common.outputs import check_new
+from ergoskel_common.params import ParamError, infos, read_yaml
+from ergoskel_common.refusal import listing, quote
 from ergoskel_estimation import kinematics as K
+from ergoskel_estimation.required_torque import TorqueParams
 from ergoskel_sensing.cop import CopParams
 from ergoskel_sensing.insole import InsoleParams
 
 from ergoskel_runtime import topics as T
-from ergoskel_runtime.bagio import BagError, atomic_dir, write_bag
+from ergoskel_runtime.bagio import BagError, new_bag, write_bag
 from . import axes as A
 from . import labels as L
 from . import plate_csv
@@ -53,6 +56,15 @@ MAX_FLEXION_DEG = 150.0
 MAX_TRUNK_M = 1.0          # pelvis to shoulder; a 2 m lifter's is ~0.6 m
 MIN_TRUNK_M = 0.15
 CSV_LENGTH_TOLERANCE_S = 0.1
+MIN_TRIAL_S = 1.0          # a lift takes more; anything shorter is a fragment, refused
+# Units, from anthropometry: every marker of a lifter lies within a few metres of the
+# others (1.7 km means metres read as millimetres, 1.7 mm the reverse) ...
+MIN_BODY_SPAN_M, MAX_BODY_SPAN_M = 0.05, 3.0
+# ... the plate's peak load lies between a fifth of the lightest wearer's weight and six
+# times the heaviest's (TorqueParams.body_mass_kg: 30-200 kg; its value when one is given),
+MIN_PLATE_BW, MAX_PLATE_BW = 0.2, 6.0
+# ... and the loaded plate's COP comes within a metre of the right heel at some time.
+MAX_COP_TO_HEEL_M = 1.0
 DEFAULT_RATE_HZ = 1000.0   # the controller's (PidParams.sample_period_s)
 PROVENANCE_KEY = 'ergoskel.provenance'  # metadata custom_data; ergoskel_runtime.replay reads it
 
@@ -96,13 +108,21 @@ def _merged(where: str, section: str, given, defaults: dict, known) -> dict:
                        f'not {type(given).__name__}')
     unknown = sorted(str(k) for k in set(given) - set(known))
     if unknown:
-        raise C3dError(f'{where}: {section}: unknown name(s) {", ".join(unknown)} '
-                       f'(known: {", ".join(known)})')
+        raise C3dError(f'{where}: {section}: unknown name(s) {listing(unknown)} '
+                       f'(known: {listing(known)})')
     bad = sorted(k for k, v in given.items() if not isinstance(v, str) or not v.strip())
     if bad:
-        raise C3dError(f'{where}: {section}: the label of {", ".join(bad)} must be a '
+        raise C3dError(f'{where}: {section}: the label of {listing(bad)} must be a '
                        f'non-empty string')
-    return {**defaults, **{k: v.strip() for k, v in given.items()}}
+    merged = {**defaults, **{k: v.strip() for k, v in given.items()}}
+    by_label: dict[str, list] = {}
+    for name, label in merged.items():
+        by_label.setdefault(label, []).append(name)
+    shared = next((names for names in by_label.values() if len(names) > 1), None)
+    if shared:
+        raise C3dError(f'{where}: {section}: {" and ".join(shared[:2])} both come from '
+                       f'{quote(merged[shared[0]])}; give each its own label')
+    return merged
 
 
 def load_map(path) -> dict:
@@ -118,7 +138,7 @@ def load_map(path) -> dict:
         raise C3dError(f'{path}: label map must be a mapping with keys markers and analogs')
     unknown = sorted(str(k) for k in set(doc) - {'markers', 'analogs'})
     if unknown:
-        raise C3dError(f'{path}: label map: unknown key(s) {", ".join(unknown)} '
+        raise C3dError(f'{path}: label map: unknown key(s) {listing(unknown)} '
                        '(known: markers, analogs)')
     return {'marker_map': _merged(str(path), 'markers', doc.get('markers'), DEFAULT_MARKER_MAP,
                                   T.MARKERS),
@@ -145,9 +165,10 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
 
 
 def _gaps(data: dict) -> np.ndarray:
-    """(points, frames) True where a marker is missing: NaN, or a negative residual."""
+    """(points, frames) True where a marker is missing: not finite, a negative residual, or
+    exactly (0, 0, 0), where systems that write no residuals leave an untracked marker."""
     pts = data['points']
-    gap = ~np.all(np.isfinite(pts[:3]), axis=0)
+    gap = ~np.all(np.isfinite(pts[:3]), axis=0) | np.all(pts[:3] == 0.0, axis=0)
     res = data['residuals']
     if res.shape[1:] == gap.shape:
         gap |= res[0] < 0
@@ -241,7 +262,8 @@ def _c3d_plate(path: Path, data: dict, plate: int | None) -> dict | None:
         raise C3dError(f'{path}: force platform {plate} in {pf["unit_force"]!r} and '
                        f'{pf["unit_position"]!r}; expected N and mm, cm or m')
     return {'force_n': pf['force'].T.copy(), 'cop_m': pf['center_of_pressure'].T * pos,
-            'rate_hz': data['analog_rate_hz'], 'source': f'C3D force platform {plate}'}
+            'rate_hz': data['analog_rate_hz'], 'source': f'C3D force platform {plate}',
+            'where': f'{path}: force platform {plate}'}
 
 
 def _csv_plate(path, columns, plate, unit) -> dict:
@@ -250,7 +272,76 @@ def _csv_plate(path, columns, plate, unit) -> dict:
     except plate_csv.PlateCsvError as exc:
         raise C3dError(str(exc)) from None
     p['source'] = f'{path} ({p["columns"]})'
+    p['where'] = str(path)
     return p
+
+
+def _filled(where, what: str, x: np.ndarray, rate_hz: float, filled: dict, key: str,
+            among: np.ndarray | None = None) -> np.ndarray:
+    """``x`` with its non-finite samples (those ``among`` marks, if given) interpolated from
+    their finite neighbours, under the rule of marker gaps: a run of at most
+    :data:`MAX_GAP_FRAMES` samples is filled (and counted in ``filled[key]``), a longer one
+    is refused, naming ``what`` and the time it starts."""
+    bad = ~np.isfinite(x)
+    if among is not None:
+        bad &= among
+    if not np.any(bad):
+        return x
+    runs = _runs(bad)
+    a, b = max(runs, key=lambda r: r[1] - r[0])
+    if b - a + 1 > MAX_GAP_FRAMES or np.all(~np.isfinite(x)):
+        raise C3dError(f'{where}: {what} is not finite for {b - a + 1} samples from '
+                       f'{a / rate_hz:.3f} s (gaps of up to {MAX_GAP_FRAMES} samples are '
+                       f'filled); refused')
+    good = np.isfinite(x)
+    idx = np.arange(x.size)
+    out = x.copy()
+    out[bad] = np.interp(idx[bad], idx[good], x[good])
+    filled[key] = filled.get(key, 0) + int(np.count_nonzero(bad))
+    return out
+
+
+def _check_units(path: Path, markers: dict) -> None:
+    """Refuse markers whose POINT:UNITS cannot be right for a person."""
+    units = None
+    if {'RSHO', 'RASI', 'RPSI'} <= set(markers):
+        trunk = float(np.median(np.linalg.norm(
+            markers['RSHO'] - K.pelvis(markers['RASI'], markers['RPSI']), axis=1)))
+        if not MIN_TRUNK_M <= trunk <= MAX_TRUNK_M:
+            units = f'pelvis to shoulder is {trunk:.3g} m (expected {MIN_TRUNK_M}-{MAX_TRUNK_M} m)'
+    if units is None and len(markers) >= 2:
+        xyz = np.stack(list(markers.values()))                        # (markers, frames, 3)
+        span = float(np.median(np.linalg.norm(np.ptp(xyz, axis=0), axis=1)))
+        if not MIN_BODY_SPAN_M <= span <= MAX_BODY_SPAN_M:
+            units = (f'the markers span {span:.3g} m (a lifter spans {MIN_BODY_SPAN_M}-'
+                     f'{MAX_BODY_SPAN_M} m)')
+    if units:
+        raise C3dError(f'{path}: implausible: {units}: wrong POINT:UNITS, or labels?')
+
+
+def _check_plate_units(plate: dict, markers: dict, params, min_force_n: float) -> None:
+    """Refuse a plate whose force or COP units cannot be right for a lifter."""
+    where = plate['where']
+    load = np.linalg.norm(plate['force_n'], axis=1)  # lab axes: the vertical is not known yet
+    peak = float(np.max(load))
+    if params is not None:
+        low = high = params.required_torque.body_mass_kg
+    else:
+        info = next(i for i in infos(TorqueParams) if i.name == 'body_mass_kg')
+        low, high = info.low, info.high
+    lo_n, hi_n = MIN_PLATE_BW * low * 9.81, MAX_PLATE_BW * high * 9.81
+    if not lo_n <= peak <= hi_n:
+        raise C3dError(f'{where}: implausible: the plate peaks at {peak:.4g} N, not '
+                       f'{lo_n:.0f}-{hi_n:.0f} N for a {low:g}-{high:g} kg lifter: wrong '
+                       'force units, or nobody on it? (--plate N, --no-plate)')
+    cop = plate['cop_m'][load >= min_force_n]
+    cop = cop[np.all(np.isfinite(cop), axis=1)]
+    if 'RHEE' in markers and cop.size:
+        near = float(np.min(np.linalg.norm(markers['RHEE'] - np.median(cop, axis=0), axis=1)))
+        if near > MAX_COP_TO_HEEL_M:
+            raise C3dError(f'{where}: implausible: the loaded plate\'s COP is never nearer '
+                           f'than {near:.3g} m to the right heel: wrong COP units '
+                           '(--plate-unit), or another plate?')
 
 
 def _rates(angle: np.ndarray, rate_hz: float) -> np.ndarray:
@@ -264,12 +355,7 @@ def _rates(angle: np.ndarray, rate_hz: float) -> np.ndarray:
                          mode='interp')
 
 
-def _plausible(path: Path, markers: dict, angles: dict, how_axes: str) -> None:
-    trunk = float(np.median(np.linalg.norm(
-        markers['RSHO'] - K.pelvis(markers['RASI'], markers['RPSI']), axis=1)))
-    if not MIN_TRUNK_M <= trunk <= MAX_TRUNK_M:
-        raise C3dError(f'{path}: implausible: pelvis to shoulder is {trunk:.2f} m (expected '
-                       f'{MIN_TRUNK_M}-{MAX_TRUNK_M} m): wrong POINT:UNITS or labels?')
+def _plausible(path: Path, angles: dict, how_axes: str) -> None:
     torso = np.degrees(angles['torso_flexion_rad'])
     hip = np.degrees(angles['hip_flexion_rad'])
     low, high = float(torso.min()), float(max(torso.max(), hip.max()))
@@ -367,7 +453,7 @@ def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict 
     calibration make the virtual insole, its rate limits check ``rate_hz``.
     ``reference_csv`` (:func:`reference_moment`) adds the lab's L5/S1 moment as
     ``/truth/l5s1_moment``, for ``ergoskel validate``.
-    ``out_bag`` must not exist or be an empty folder.
+    ``out_bag`` must not exist (:func:`ergoskel_common.outputs.check_new`).
     """
     with warnings.catch_warnings():  # NaN statistics of untracked markers: the checks say it
         warnings.simplefilter('ignore', RuntimeWarning)
@@ -385,8 +471,7 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
                          DEFAULT_ANALOG_MAP)
     if plate_feet not in ('auto', 'right', 'both'):
         raise C3dError(f'{path}: --plate-feet {plate_feet!r}; give auto, right or both')
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise C3dError(f'{out}: output folder exists and is not empty')
+    check_new(out, 'bag folder')
     try:
         axes_given = A.parse(axes) if axes else None
         columns = plate_csv.parse_columns(plate_columns)
@@ -432,6 +517,24 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
                                          T.MARKERS + ('LHEE',), notes)
     if n_p < 2 or not rate_ok:  # nothing needs them: the bag goes without
         markers_lab, used, filled = {}, {}, {}
+    _check_units(path, markers_lab)
+    cop_p = params.cop if params is not None else CopParams()
+    # No sample that is not finite goes on: short runs are filled as marker gaps are.
+    for s in [*(_VOLTAGES if has_insole else ()),
+              *(a for a in (*_ANGLES, *_RATES.values()) if has_angles and a in analogs)]:
+        analogs[s] = _filled(path, f'analog channel {analog_map[s]} ({s})', analogs[s],
+                             analog_rate, filled, s)
+    if plate_lab is not None:
+        where, hz = plate_lab['where'], plate_lab['rate_hz']
+        force = np.column_stack([_filled(where, f'plate force f{a}', plate_lab['force_n'][:, i],
+                                         hz, filled, f'plate f{a}') for i, a in enumerate('xyz')])
+        # The lab's axes are not known yet: the load is the force's magnitude.
+        loaded = np.linalg.norm(force, axis=1) >= cop_p.min_force_n  # else COP undefined
+        cop = np.column_stack([_filled(where, f'plate COP {a}', plate_lab['cop_m'][:, i], hz,
+                                       filled, f'plate cop{a}', among=loaded)
+                               for i, a in enumerate('xyz')])
+        plate_lab = {**plate_lab, 'force_n': force, 'cop_m': cop}
+        _check_plate_units(plate_lab, markers_lab, params, cop_p.min_force_n)
 
     # Axes: everything lab-framed is turned into the contract's frame.
     R, how_axes = np.eye(3), 'none needed'
@@ -460,7 +563,6 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
         params = params or GraphParams()
         _check_rate(path, rate_hz, params)
     insole_p = params.insole if params is not None else InsoleParams()
-    cop_p = params.cop if params is not None else CopParams()
     heels = {m: markers.pop(m) for m in list(markers) if m not in T.MARKERS}  # LHEE: feet only
     if used.get('RHEE') == 'LHEE':  # the left heel already stands in for the right one
         heels.pop('LHEE', None)
@@ -479,7 +581,7 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
         else:
             hip, torso = K.device_angles_rad(*(markers[m] for m in ANGLE_MARKERS))
             angles = {'hip_flexion_rad': hip, 'torso_flexion_rad': torso}
-            _plausible(path, markers, angles, how_axes)
+            _plausible(path, angles, how_axes)
             joints_src = {**angles, **{_RATES[a]: _rates(v, point_rate) for a, v in
                                        angles.items()}}
             derived = list(T.JOINT_STATES.fields)
@@ -500,6 +602,9 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
             raise C3dError(f'{plate_csv_path}: spans {spans[-1]:.2f} s, the markers of {path} '
                            f'{spans[0]:.2f} s: not the same trial?')
     duration = min(spans)
+    if duration < MIN_TRIAL_S:
+        raise C3dError(f'{path}: the trial spans {duration:.3f} s; a lift takes over '
+                       f'{MIN_TRIAL_S:g} s, so this is no lift trial')
     t = resample.ticks_s(duration, rate_hz)
     streams = []
     for m, xyz in markers.items():
@@ -508,7 +613,7 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
     joint_fn = resample.smooth if not has_angles else resample.analog
     joints = {k: joint_fn(v, joint_rate, t, rate_hz) for k, v in joints_src.items()}
 
-    facts = {}
+    facts, undefined = {}, {}
     if plate_lab is not None:
         force = resample.analog(plate_lab['force_n'] @ R.T, plate_lab['rate_hz'], t, rate_hz)
         cop = resample.analog(plate_lab['cop_m'] @ R.T, plate_lab['rate_hz'], t, rate_hz)
@@ -525,6 +630,7 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
         force = share * force
         unloaded = ~(force[:, 2] >= cop_p.min_force_n)
         cop[unloaded] = np.nan
+        undefined[T.FORCEPLATE_COP.name] = unloaded
         moment = np.cross(np.nan_to_num(cop), force)  # a flat foot: no free moment
         streams.append((T.FORCEPLATE_WRENCH, {
             **{f'f{a}': force[:, i] for i, a in enumerate('xyz')},
@@ -575,15 +681,11 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
     provenance = {'source': str(path), 'insole': insole_how, 'joint_states': joints_how,
                   'axes': how_axes, 'rate_hz': f'{rate_hz:g}'}
 
+    _check_finite(path, streams, t, undefined)
     stamps = START_TIME_NS + np.round(t * 1e9).astype(np.int64)
-    with atomic_dir(out) as tmp:
-        # rosbags creates the bag folder itself: write it inside, then lift its files out.
-        inner = tmp / out.name
+    with new_bag(out) as inner:
         count = write_bag(inner, stamps, [(topic, sig, None) for topic, sig in streams])
         _stamp_provenance(inner / 'metadata.yaml', PROVENANCE_KEY, provenance)
-        for f in inner.iterdir():
-            f.rename(tmp / f.name)
-        inner.rmdir()
 
     return {
         'c3d': str(path), 'bag': str(out),
@@ -596,6 +698,22 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
         'messages_written': count,
         'warnings': notes,
     }
+
+
+def _check_finite(path: Path, streams: list, t_s: np.ndarray, undefined: dict) -> None:
+    """The last word before writing: no number that is not finite, but NaN where
+    ``undefined[topic name]`` says the contract has it (a COP where the plate is unloaded), and a
+    reference moment outside its span."""
+    for topic, sig in streams:
+        if topic is T.TRUTH_L5S1:
+            continue
+        for field, v in sig.items():
+            bad = ~np.isfinite(v)
+            if topic.name in undefined:
+                bad &= ~(undefined[topic.name] & np.isnan(v))
+            if np.any(bad):
+                raise C3dError(f'{path}: {topic.name} {field} would not be finite at '
+                               f'{t_s[np.argmax(bad)]:.3f} s; refused')
 
 
 def _stamp_provenance(metadata: Path, key: str, provenance: dict) -> None:

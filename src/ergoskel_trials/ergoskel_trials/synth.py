@@ -80,6 +80,14 @@ def sensor_voltage_v(force_n, gain):
     return RAIL_V * (1.0 - np.exp(-np.maximum(force_n, 0.0) / (gain * F0_N)))
 
 
+# What a generated lifter may be, [low, high] (``ergoskel synth`` takes these as its ranges):
+# adult bodies, loads one can lift, and trials that fit in memory and a minute's work.
+SPEC_RANGES = {'body_mass_kg': (30.0, 200.0), 'height_m': (1.2, 2.2), 'load_kg': (0.0, 50.0),
+               'lift_duration_s': (0.3, 5.0), 'grasp_pause_s': (0.0, 5.0),
+               'repetitions': (1, 20), 'rate_hz': (50.0, 10000.0), 'seed': (0, 2 ** 32 - 1)}
+MAX_SAMPLES = 2_000_000  # ~33 min at 1 kHz
+
+
 @dataclasses.dataclass(frozen=True)
 class LiftSpec:
     posture: str = 'stoop'          # or 'weight_shift': standing, swaying heel to toe
@@ -100,6 +108,36 @@ class LiftSpec:
     cop_weights: tuple = CopParams().weights
     force_offset_n: float = InsoleParams().force_offset_n
 
+    def __post_init__(self):
+        if self.posture not in POSTURES:
+            raise ValueError(f'posture {self.posture!r}; give {", ".join(POSTURES)}')
+        for name, (low, high) in SPEC_RANGES.items():
+            value = getattr(self, name)
+            kinds = int if isinstance(low, int) else (int, float)
+            if isinstance(value, bool) or not isinstance(value, kinds) or not (
+                    low <= value <= high):  # NaN fails this too
+                raise ValueError(f'{name} {value!r} outside {low}-{high}')
+        if _duration_s(self) * self.rate_hz > MAX_SAMPLES:
+            raise ValueError(f'{_duration_s(self):.0f} s at {self.rate_hz:g} Hz is over '
+                             f'{MAX_SAMPLES} samples')
+
+
+def _phases(spec: LiftSpec) -> list[tuple]:
+    """(duration, s from, s to, h from, h to): down empty, grasp, lift, hold, lower, release,
+    up; each repetition after 0.8 s standing."""
+    d, pause = spec.lift_duration_s, spec.grasp_pause_s
+    phases = [(0.8, 0, 0, 0, 0)]
+    for _ in range(spec.repetitions):
+        phases += [(d, 0, 1, 0, 0), (pause, 1, 1, 0, 1), (d, 1, 0, 1, 1), (0.8, 0, 0, 1, 1),
+                   (d, 0, 1, 1, 1), (pause, 1, 1, 1, 0), (d, 1, 0, 0, 0), (0.6, 0, 0, 0, 0)]
+    return phases
+
+
+def _duration_s(spec: LiftSpec) -> float:
+    if spec.posture == 'weight_shift':
+        return 1.6 + spec.repetitions * SWAY_PERIOD_S
+    return sum(p[0] for p in _phases(spec))
+
 
 def _min_jerk(u):
     u = np.clip(u, 0.0, 1.0)
@@ -108,15 +146,10 @@ def _min_jerk(u):
 
 def _schedule(spec: LiftSpec):
     """Time [s], flexion progress s in [0, 1] and load-in-hand share h in [0, 1]."""
-    d, pause = spec.lift_duration_s, spec.grasp_pause_s
     if spec.posture == 'weight_shift':
-        n = int(round((1.6 + spec.repetitions * SWAY_PERIOD_S) * spec.rate_hz))
+        n = int(round(_duration_s(spec) * spec.rate_hz))
         return np.arange(n) / spec.rate_hz, np.zeros(n), np.zeros(n)
-    # (duration, s from, s to, h from, h to): down empty, grasp, lift, hold, lower, release, up.
-    phases = [(0.8, 0, 0, 0, 0)]
-    for _ in range(spec.repetitions):
-        phases += [(d, 0, 1, 0, 0), (pause, 1, 1, 0, 1), (d, 1, 0, 1, 1), (0.8, 0, 0, 1, 1),
-                   (d, 0, 1, 1, 1), (pause, 1, 1, 1, 0), (d, 1, 0, 0, 0), (0.6, 0, 0, 0, 0)]
+    phases = _phases(spec)
     n = int(round(sum(p[0] for p in phases) * spec.rate_hz))
     t = np.arange(n) / spec.rate_hz
     s = np.zeros(n)
@@ -129,7 +162,7 @@ def _schedule(spec: LiftSpec):
             s[m] = s0 + (s1 - s0) * u
             h[m] = h0 + (h1 - h0) * u
         t0 += dur
-    if pause <= 0.0:  # no pause: the hands take or leave the load as the torso turns
+    if spec.grasp_pause_s <= 0.0:  # no pause: the hands take or leave the load as the torso turns
         h[:], t0 = 0.0, 0.0
         for dur, _, _, h0, h1 in phases:
             if dur <= 0.0:
@@ -399,21 +432,27 @@ LIFT_TRIALS = tuple(name for name, spec in LIBRARY.items()
 def write_library(folder) -> list[str]:
     """(Re)write every bag of :data:`LIBRARY` into ``folder``; other files are left alone.
 
-    Each bag is written beside its place and swapped in only once complete.
+    Each bag is written beside its place and swapped in only once complete. ``folder`` is
+    an existing real folder, or a new one (:func:`ergoskel_common.outputs.check_into`); a
+    trial's place in it is a real folder (the old trial) or free.
     """
     import shutil
-    from pathlib import Path
 
-    from ergoskel_runtime.bagio import atomic_dir
+    from ergoskel_common.outputs import OutputError, atomic_dir, check_into
 
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    folder = check_into(folder, 'library folder')
+    for name in LIBRARY:
+        old = folder / name
+        if old.is_symlink() or (old.exists() and not old.is_dir()):
+            raise OutputError(f'{old}: not a trial folder (a file or a link); the library '
+                              'replaces only its own trials')
+    folder.mkdir(exist_ok=True)
     for name, spec in LIBRARY.items():
-        with atomic_dir(folder / f'.{name}.new') as tmp:
+        staging = folder / f'.{name}.new'
+        with atomic_dir(staging) as tmp:
             (write_sweep if isinstance(spec, SweepSpec) else write_trial)(tmp / name, spec)
-        new = folder / f'.{name}.new' / name
         if (folder / name).exists():
             shutil.rmtree(folder / name)
-        new.rename(folder / name)
-        (folder / f'.{name}.new').rmdir()
+        (staging / name).rename(folder / name)
+        staging.rmdir()
     return list(LIBRARY)

@@ -391,7 +391,7 @@ def test_not_a_c3d_file(tmp_path, content, why):
     src = tmp_path / 'noise.c3d'
     src.write_bytes(content)
     with pytest.raises(C3dError) as err:
-        convert(src, tmp_path / 'out' / 'bag')
+        convert(src, tmp_path / 'bag')
     assert str(err.value).startswith(f'{src}: {why}') and '\n' not in str(err.value)
     assert sorted(p.name for p in tmp_path.iterdir()) == ['noise.c3d']
 

@@ -13,6 +13,7 @@
   <exec_depend>ergoskel_lab</exec_depend>
   <exec_depend>ergoskel_safety_proof</exec_depend>
 
+  <test_depend>python3-numpy</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -30,7 +30,7 @@ def _replay(args) -> int:
     from ergoskel_runtime.replay import replay
     from ergoskel_runtime.report import human_summary
 
-    check_new(args.out, 'output folder')
+    check_new(args.out, 'output folder', inputs=[args.bag])
     faults = FaultSpec.parse_all(args.fault)
     params = GraphParams.from_yaml(args.params)
     with PhaseBars() as bars:
@@ -212,7 +212,14 @@ def _ranged(kind: type, low=None, high=None, low_open: bool = False):
     return parse
 
 
-_JOBS = _ranged(int, 1, 256)
+_JOBS = _ranged(int, 1, 32)
+
+
+def _input(text: str) -> str:
+    """An argparse type for a path the command reads: not empty, no NUL."""
+    if not text.strip() or '\0' in text:
+        raise argparse.ArgumentTypeError(f'{quote(text)} names no file')
+    return text
 
 
 def _sweep_options(p) -> None:
@@ -247,10 +254,11 @@ def _tune(args) -> int:
 def _add_tune(command) -> None:
     p = command('tune', 'search the PID gains for the lowest worst-case tracking error, within '
                         'stability margins and with zero trips', 'ergoskel tune -o out/tuned')
-    p.add_argument('bags', nargs='*', help='trial bags (default: the lift bags in ./bags)')
+    p.add_argument('bags', type=_input,
+                   nargs='*', help='trial bags (default: the lift bags in ./bags)')
     p.add_argument('-o', '--out', required=True,
-                   help='report folder; must not exist or be empty')
-    p.add_argument('--params', help='starting parameter YAML (default: the defaults)')
+                   help='report folder; a new path in an existing folder')
+    p.add_argument('--params', type=_input, help='starting parameter YAML (default: the defaults)')
     p.add_argument('--assist', type=_ranged(float, 0, 100, low_open=True), nargs='+',
                    default=[25.0, 50.0, 75.0, 100.0], metavar='PERCENT',
                    help='assist levels, each in (0, 100] (default 25 50 75 100)')
@@ -294,9 +302,10 @@ def parser() -> argparse.ArgumentParser:
 
     p = command('replay', 'run the whole graph over a lift bag, in one process',
                 'ergoskel replay bags/stoop_10kg -o out/stoop --params my.yaml')
-    p.add_argument('bag', help='rosbag2 MCAP bag folder (or its .mcap file)')
-    p.add_argument('-o', '--out', required=True, help='output folder; must not exist or be empty')
-    p.add_argument('--params', help='ROS 2 parameter YAML (the file the nodes read)')
+    p.add_argument('bag', type=_input, help='rosbag2 MCAP bag folder (or its .mcap file)')
+    p.add_argument('-o', '--out', required=True,
+                   help='output folder; a new path in an existing folder')
+    p.add_argument('--params', type=_input, help='ROS 2 parameter YAML (the file the nodes read)')
     p.add_argument('-q', '--quiet', action='store_true', help='no progress on stderr')
     p.add_argument('--fault', action='append', default=[], metavar='SPEC',
                    help='inject a fault, e.g. dropout:joints@2.0+0.3, nan:insole@2+0.01, '
@@ -321,15 +330,17 @@ def parser() -> argparse.ArgumentParser:
     p = command('c3d2bag', 'a motion-capture C3D (markers; plates, insole and angle channels if '
                            'any) into a lift bag (docs/c3d-import.md)',
                 'ergoskel c3d2bag trial01.c3d out/trial01')
-    p.add_argument('c3d', help='the C3D file (only read)')
+    p.add_argument('c3d', type=_input, help='the C3D file (only read)')
     p.add_argument('out', help='bag folder to create')
-    p.add_argument('--marker-map', help='YAML {markers: {RSHO: label, ...}, analogs: '
-                                        '{voltage0: label, ...}} for labels the rules miss')
+    p.add_argument('--marker-map', type=_input,
+                   help='YAML {markers: {RSHO: label, ...}, analogs: {voltage0: label, ...}} '
+                        'for labels the rules miss')
     p.add_argument('--plate', type=_ranged(int, 0, 999),
                    help='force platform (C3D) or plate (CSV) index, from 0 (default: the most '
                         'loaded)')
-    p.add_argument('--plate-csv', help='take the force plate from this CSV (time, force, COP '
-                                       'in the C3D lab axes)')
+    p.add_argument('--plate-csv', type=_input,
+                   help='take the force plate from this CSV (time, force, COP in the C3D lab '
+                        'axes)')
     p.add_argument('--plate-columns', help='name the CSV columns: time=C,fx=C,fy=C,fz=C,copx=C,'
                                            'copy=C,copz=C (C a header name or 0-based number)')
     p.add_argument('--plate-unit', default='m', choices=('m', 'mm'),
@@ -341,9 +352,10 @@ def parser() -> argparse.ArgumentParser:
                                   '(default: found from the motion)')
     p.add_argument('--rate', type=_ranged(float, 50, 10000), default=1000.0,
                    help='controller rate the bag is resampled to, 50-10000 Hz (default 1000)')
-    p.add_argument('--params', help='the graph\'s parameter YAML: its insole calibration makes '
-                                    'the virtual insole')
-    p.add_argument('--reference-moment', metavar='CSV',
+    p.add_argument('--params', type=_input,
+                   help='the graph\'s parameter YAML: its insole calibration makes the '
+                        'virtual insole')
+    p.add_argument('--reference-moment', type=_input, metavar='CSV',
                    help='the lab\'s L5/S1 moment (columns time_s, l5s1_moment_nm) for validate')
     p.set_defaults(func=_c3d2bag)
 
@@ -356,36 +368,46 @@ def parser() -> argparse.ArgumentParser:
                              'parameter file',
                 'ergoskel calibrate --sweep bags/sensor_sweep --weight-shift bags/weight_shift '
                 '--lifts bags/stoop_10kg bags/squat_15kg -o calibrated.yaml')
-    p.add_argument('--sweep', help='sensor-sweep bag: the voltage-to-force polynomials')
-    p.add_argument('--weight-shift', help='weight-shift bag: the force offset and COP weights')
-    p.add_argument('--lifts', nargs='*', default=[], help='lift bags: the HD regression')
+    p.add_argument('--sweep', type=_input,
+                   help='sensor-sweep bag: the voltage-to-force polynomials')
+    p.add_argument('--weight-shift', type=_input,
+                   help='weight-shift bag: the force offset and COP weights')
+    p.add_argument('--lifts', type=_input,
+                   nargs='*', default=[], help='lift bags: the HD regression')
     p.add_argument('--order', type=int, default=4, choices=(3, 4),
                    help='polynomial order of the sensor curves (default 4)')
-    p.add_argument('--params', help='base parameter file (default: the defaults)')
-    p.add_argument('-o', '--out', required=True, help='parameter file to write (must not exist)')
+    p.add_argument('--params', type=_input, help='base parameter file (default: the defaults)')
+    p.add_argument('-o', '--out', required=True,
+                   help='parameter file to write: a new path in an existing folder')
     p.set_defaults(func=_calibrate)
 
     p = command('validate', 'insole force, COP and HD against force plate and motion capture: '
                             'Bland-Altman, Spearman, RMSE',
                 'ergoskel validate bags/semi_squat_5kg -o out/validation --params calibrated.yaml')
-    p.add_argument('bags', nargs='*', help='held-out trial bags (default: the lift bags in '
-                                           './bags)')
-    p.add_argument('-o', '--out', required=True, help='report folder; must not exist or be empty')
-    p.add_argument('--params', help='ROS 2 parameter YAML (e.g. from ergoskel calibrate)')
+    p.add_argument('bags', type=_input,
+                   nargs='*', help='held-out trial bags (default: the lift bags in ./bags)')
+    p.add_argument('-o', '--out', required=True,
+                   help='report folder; a new path in an existing folder')
+    p.add_argument('--params', type=_input,
+                   help='ROS 2 parameter YAML (e.g. from ergoskel calibrate)')
     p.set_defaults(func=_validate)
 
     p = command('experiments', "the seed's experiments: every lift at 25-100 %% assist, a table "
                                'and figures', 'ergoskel experiments -o out/experiments')
-    p.add_argument('bags', nargs='*', help='lift bags (default: the lift bags in ./bags)')
-    p.add_argument('-o', '--out', required=True, help='report folder; must not exist or be empty')
-    p.add_argument('--params', help='ROS 2 parameter YAML')
+    p.add_argument('bags', type=_input,
+                   nargs='*', help='lift bags (default: the lift bags in ./bags)')
+    p.add_argument('-o', '--out', required=True,
+                   help='report folder; a new path in an existing folder')
+    p.add_argument('--params', type=_input, help='ROS 2 parameter YAML')
     _sweep_options(p)
     p.set_defaults(func=_experiments)
 
     p = command('compare', 'compare a recording of the graph with a replay output bag',
                 'ergoskel compare out/live out/stoop/bag')
-    p.add_argument('recording', help='bag recorded from the live graph (ros2 bag record)')
-    p.add_argument('reference', help='output bag of ergoskel replay on the same input')
+    p.add_argument('recording', type=_input,
+                   help='bag recorded from the live graph (ros2 bag record)')
+    p.add_argument('reference', type=_input,
+                   help='output bag of ergoskel replay on the same input')
     p.add_argument('--tolerance', type=_ranged(float, 0, None, low_open=True), default=1e-9,
                    help='largest difference accepted; the graph computes in float64 like the '
                         'replay, so any difference is an ordering bug (default 1e-9)')
@@ -393,8 +415,9 @@ def parser() -> argparse.ArgumentParser:
 
     p = command('fault-sweep', 'replay bags with every fault and check every safety guarantee '
                                'on every sample', 'ergoskel fault-sweep bags/stoop_10kg')
-    p.add_argument('bags', nargs='*', help='bag folders (default: the lift bags in ./bags)')
-    p.add_argument('--params', help='ROS 2 parameter YAML (the file the nodes read)')
+    p.add_argument('bags', type=_input,
+                   nargs='*', help='bag folders (default: the lift bags in ./bags)')
+    p.add_argument('--params', type=_input, help='ROS 2 parameter YAML (the file the nodes read)')
     _sweep_options(p)
     p.set_defaults(func=_fault_sweep)
 

@@ -22,6 +22,8 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+from .refusal import quote
+
 
 class OutputError(ValueError):
     """An output path that cannot be written; one line naming the path."""
@@ -43,11 +45,25 @@ def _writable_folder(path: Path, parent: Path) -> None:
                           f'({exc.strerror or type(exc).__name__})') from None
 
 
-def check_new(path: str | os.PathLike, what: str = 'output') -> Path:
-    """``path`` as a Path if it can be created whole; else :class:`OutputError`."""
+def check_new(path: str | os.PathLike, what: str = 'output', inputs=()) -> Path:
+    """``path`` as a Path if it can be created whole, and lies outside each of ``inputs``
+    (folders the command reads, which it must leave as they are); else :class:`OutputError`."""
     if str(path).strip() == '':
         raise OutputError(f'{what} path is empty; give a new path')
-    path = Path(path)
+    if '\0' in str(path):
+        raise OutputError(f'{quote(str(path))}: a path cannot hold a NUL character')
+    try:
+        return _check_new(Path(path), what, inputs)
+    except OSError as exc:  # a name too long, a loop of links: what the system says
+        raise OutputError(f'{quote(str(path))}: {exc.strerror or type(exc).__name__}') from None
+
+
+def _check_new(path: Path, what: str, inputs) -> Path:
+    for given in inputs:
+        inside = Path(given).resolve()
+        if inside.is_dir() and inside in path.resolve().parents:
+            raise OutputError(f'{path}: inside the input {given}, which is only read; give a '
+                              'path outside it')
     if path.is_symlink():
         kind = 'a dangling symlink' if not path.exists() else 'a symlink'
         raise OutputError(f'{path}: is {kind}; {what} must be a new path, not a link')
@@ -62,9 +78,15 @@ def check_new(path: str | os.PathLike, what: str = 'output') -> Path:
 def check_into(path: str | os.PathLike, what: str = 'output folder') -> Path:
     """``path`` as a Path if it is an existing real folder that takes new entries, or can be
     made as :func:`check_new` says; else :class:`OutputError`."""
-    if str(path).strip() == '':
-        raise OutputError(f'{what} path is empty; give a folder')
-    path = Path(path)
+    if str(path).strip() == '' or '\0' in str(path):
+        raise OutputError(f'{what} path {quote(str(path))} names no folder; give one')
+    try:
+        return _check_into(Path(path), what)
+    except OSError as exc:
+        raise OutputError(f'{quote(str(path))}: {exc.strerror or type(exc).__name__}') from None
+
+
+def _check_into(path: Path, what: str) -> Path:
     if path.is_symlink():
         raise OutputError(f'{path}: is a symlink; {what} must be a real folder')
     if not path.exists():

@@ -132,7 +132,7 @@ def test_tune_refuses_an_existing_output_and_a_bad_job_count(short_trial, tmp_pa
     with pytest.raises(SystemExit) as done:
         main(['tune', str(short_trial), '--out', str(tmp_path / 'o'), '--jobs', '0'])
     assert done.value.code == 2
-    assert "argument --jobs: must be in [1, 256], not '0'" in capsys.readouterr().err
+    assert "argument --jobs: must be in [1, 32], not '0'" in capsys.readouterr().err
     assert not (tmp_path / 'o').exists()
 
 

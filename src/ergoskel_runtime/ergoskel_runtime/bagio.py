@@ -27,6 +27,7 @@ import yaml
 from rosbags.serde import SerdeError
 
 from ergoskel_common.outputs import atomic_dir
+from ergoskel_common.refusal import listing
 
 from .codec import FieldError, FixedLayout, LayoutMismatch, get_field
 from .mcapfile import (BuiltChunk, ChannelOut, McapError, McapPlan, build_chunk, finish_mcap,
@@ -174,9 +175,8 @@ def read_topics(path: str | Path, topics: Sequence[Topic], progress: Progress | 
                        f'{sum(counted.values())} in the bag')
     missing = sorted(set(want) - set(counted))
     if missing:
-        has = sorted(counted) or ['no topics']
-        raise BagError(f'{bag}: missing topic(s) {", ".join(missing)} '
-                       f'(it has {", ".join(has)})')
+        raise BagError(f'{bag}: missing topic(s) {listing(missing)} '
+                       f'(it has {listing(sorted(counted)) if counted else "no topics"})')
     out = {}
     for name, topic in want.items():
         if name not in found:

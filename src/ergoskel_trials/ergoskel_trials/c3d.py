@@ -23,14 +23,16 @@ fault; the bag is written whole or not at all and the inputs only read.
 
 from __future__ import annotations
 
+import io
+import math
 import warnings
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from ergoskel_common.outputs import check_new
-from ergoskel_common.params import ParamError, infos, read_yaml
+from ergoskel_common.outputs import OutputError, check_new
+from ergoskel_common.params import ParamError, infos, read_bytes, read_yaml
 from ergoskel_common.refusal import listing, quote
 from ergoskel_estimation import kinematics as K
 from ergoskel_estimation.required_torque import TorqueParams
@@ -88,6 +90,9 @@ def _length_m(unit: str) -> float | None:
             return scale
     return _LENGTH_M.get(u)
 _DEG = np.pi / 180.0
+# What a device channel can read, in SI, once its ANALOG:UNITS are applied: outside it, the
+# units are wrong (mV read as V, degrees as radians).
+_ANALOG_RANGE = {'voltage': (-1.0, 12.0), 'angle': (-np.pi / 2, np.pi), 'rate': (-40.0, 40.0)}
 _ANALOG_UNITS = {  # accepted ANALOG:UNITS per kind of signal, to SI; '' is taken as SI
     'voltage': {'': 1.0, 'v': 1.0, 'mv': 1e-3},
     'angle': {'': 1.0, 'rad': 1.0, 'deg': _DEG},
@@ -215,6 +220,11 @@ def _markers(path: Path, data: dict, labels: list, marker_map: dict, required: d
     return out, {m: used[m] for m in out}, filled
 
 
+def _kind(signal: str) -> str:
+    return 'voltage' if signal.startswith('voltage') else (
+        'rate' if signal.endswith('_rad_s') else 'angle')
+
+
 def _analogs(path: Path, data: dict, analog_map: dict) -> dict:
     """The contract signals the analog channels carry, in SI (absent ones left out)."""
     params = data['parameters']
@@ -230,8 +240,7 @@ def _analogs(path: Path, data: dict, analog_map: dict) -> dict:
         k = index.get(label, index.get(L.bare(label)))
         if k is None:
             continue
-        kind = 'voltage' if signal.startswith('voltage') else (
-            'rate' if signal.endswith('_rad_s') else 'angle')
+        kind = _kind(signal)
         scale = _ANALOG_UNITS[kind].get(units[k].lower())
         if scale is None:
             raise C3dError(f'{path}: analog channel {label} ({signal}) is in {units[k]!r}; '
@@ -259,8 +268,8 @@ def _c3d_plate(path: Path, data: dict, plate: int | None) -> dict | None:
     pf = plates[plate]
     pos = _length_m(pf['unit_position'])
     if pf['unit_force'] != 'N' or pos is None:
-        raise C3dError(f'{path}: force platform {plate} in {pf["unit_force"]!r} and '
-                       f'{pf["unit_position"]!r}; expected N and mm, cm or m')
+        raise C3dError(f'{path}: force platform {plate} in {quote(pf["unit_force"])} and '
+                       f'{quote(pf["unit_position"])} (POINT:UNITS); expected N and mm, cm or m')
     return {'force_n': pf['force'].T.copy(), 'cop_m': pf['center_of_pressure'].T * pos,
             'rate_hz': data['analog_rate_hz'], 'source': f'C3D force platform {plate}',
             'where': f'{path}: force platform {plate}'}
@@ -323,6 +332,8 @@ def _check_plate_units(plate: dict, markers: dict, params, min_force_n: float) -
     """Refuse a plate whose force or COP units cannot be right for a lifter."""
     where = plate['where']
     load = np.linalg.norm(plate['force_n'], axis=1)  # lab axes: the vertical is not known yet
+    if load.size < 2:
+        raise C3dError(f'{where}: {load.size} plate sample(s): no analog data (--no-plate)')
     peak = float(np.max(load))
     if params is not None:
         low = high = params.required_torque.body_mass_kg
@@ -420,15 +431,17 @@ def reference_moment(path, t_s: np.ndarray) -> np.ndarray:
     interpolation; NaN outside the CSV's time span.
     """
     path = Path(path)
+    text = read_bytes(path, 'reference moment CSV', C3dError, plate_csv.MAX_CSV_BYTES)
     try:
-        table = np.genfromtxt(path, delimiter=',', names=True, dtype=float, encoding='utf-8')
-    except (OSError, ValueError) as exc:
-        raise C3dError(f'{path}: cannot read the reference moment ({exc})') from None
+        table = np.genfromtxt(io.BytesIO(text), delimiter=',', names=True, dtype=float)
+    except ValueError as exc:
+        raise C3dError(f'{path}: cannot read the reference moment '
+                       f'({quote(str(exc).partition(chr(10))[0])})') from None
     names = table.dtype.names or ()
     missing = [c for c in REFERENCE_COLUMNS if c not in names]
     if missing:
         raise C3dError(f'{path}: reference moment CSV lacks the column(s) {", ".join(missing)} '
-                       f'(has: {", ".join(names) or "none"})')
+                       f'(has: {listing(names)})')
     t, m = np.atleast_1d(table['time_s']), np.atleast_1d(table['l5s1_moment_nm'])
     ok = np.isfinite(t) & np.isfinite(m)
     if np.count_nonzero(ok) < 2 or np.any(np.diff(t[ok]) <= 0):
@@ -457,9 +470,14 @@ def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict 
     """
     with warnings.catch_warnings():  # NaN statistics of untracked markers: the checks say it
         warnings.simplefilter('ignore', RuntimeWarning)
-        return _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path,
-                        plate_columns, plate_length_unit, plate_feet, no_plate, axes, rate_hz,
-                        params, reference_csv)
+        try:
+            return _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path,
+                            plate_columns, plate_length_unit, plate_feet, no_plate, axes,
+                            rate_hz, params, reference_csv)
+        except (C3dError, OutputError, ParamError):
+            raise
+        except ValueError as exc:  # numpy on a shape no check foresaw: still, name the file
+            raise C3dError(f'{c3d_path}: cannot import it ({exc})') from None
 
 
 def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, plate_columns,
@@ -489,7 +507,7 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
     analog_rate = data['analog_rate_hz']
     has_angles = all(a in analogs for a in _ANGLES)
     has_insole = all(v in analogs for v in _VOLTAGES)
-    if (has_angles or has_insole) and analog_rate <= 0:
+    if (has_angles or has_insole) and not 0 < analog_rate < math.inf:
         raise C3dError(f'{path}: analog channels at {analog_rate:g} Hz')
     plate_lab = None
     if plate_csv_path is not None:
@@ -522,8 +540,14 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
     # No sample that is not finite goes on: short runs are filled as marker gaps are.
     for s in [*(_VOLTAGES if has_insole else ()),
               *(a for a in (*_ANGLES, *_RATES.values()) if has_angles and a in analogs)]:
-        analogs[s] = _filled(path, f'analog channel {analog_map[s]} ({s})', analogs[s],
-                             analog_rate, filled, s)
+        what = f'analog channel {analog_map[s]} ({s})'
+        analogs[s] = _filled(path, what, analogs[s], analog_rate, filled, s)
+        low, high = _ANALOG_RANGE[_kind(s)]
+        if analogs[s].size and not low <= float(np.min(analogs[s])) <= float(
+                np.max(analogs[s])) <= high:
+            raise C3dError(f'{path}: implausible: {what} reads {np.min(analogs[s]):.4g} to '
+                           f'{np.max(analogs[s]):.4g} in SI, beyond {low:.3g} to {high:.3g}: '
+                           'wrong ANALOG:UNITS?')
     if plate_lab is not None:
         where, hz = plate_lab['where'], plate_lab['rate_hz']
         force = np.column_stack([_filled(where, f'plate force f{a}', plate_lab['force_n'][:, i],

@@ -25,7 +25,7 @@ STAND_INS: dict[str, tuple] = {
     'RTOE': ('RTOE', 'LTOE'),
     'RHEE': ('RHEE', 'LHEE'),
 }
-MAX_MESSAGE = 300  # characters of a refusal, file name included
+MAX_MESSAGE = 280  # characters of a refusal, file name included: the CLI's prefix fits 300
 
 
 # Other systems' names for the same landmarks: spelled out (BTS "R ASIS", Motion Analysis

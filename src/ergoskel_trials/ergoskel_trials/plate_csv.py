@@ -21,9 +21,13 @@ spaced and rise.
 from __future__ import annotations
 
 import re
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
+
+from ergoskel_common.params import read_bytes
+from ergoskel_common.refusal import listing, quote
 
 ROLES = ('time', 'fx', 'fy', 'fz', 'copx', 'copy', 'copz')
 _ALIASES = {
@@ -33,6 +37,9 @@ _ALIASES = {
     'copz': ('copz', 'cop_z', 'cz', 'pz'),
 }
 _LENGTH_M = {'m': 1.0, 'mm': 1e-3}
+# The largest CSV read (plate or reference moment): 10 minutes of two plates at 1 kHz is
+# ~60 MB; every file over it is refused before a line is parsed.
+MAX_CSV_BYTES = 64 * 1024 * 1024
 
 
 class PlateCsvError(ValueError):
@@ -48,18 +55,18 @@ def parse_columns(text: str | None) -> dict:
         role, sep, col = part.partition('=')
         role = role.strip().lower()
         if not sep or role not in ROLES or not col.strip():
-            raise PlateCsvError(f'--plate-columns {text!r}: give role=column pairs, roles '
-                                f'{", ".join(ROLES)}, e.g. "time=0,fz=9" or "fz=Fz2"')
+            raise PlateCsvError(f'--plate-columns {quote(text)}: give role=column pairs, '
+                                f'roles {", ".join(ROLES)}, e.g. "time=0,fz=9" or "fz=Fz2"')
+        if role in out:
+            raise PlateCsvError(f'--plate-columns {quote(text)}: {role} is named twice')
         col = col.strip()
-        out[role] = int(col) if col.isdigit() else col
+        out[role] = int(col) if col.isdigit() and len(col) < 7 else col
     return out
 
 
 def _rows(path: Path) -> tuple[list[str] | None, np.ndarray]:
-    try:
-        text = path.read_text(errors='replace').splitlines()
-    except OSError as exc:
-        raise PlateCsvError(f'{path}: cannot read ({exc.strerror or exc})') from exc
+    text = read_bytes(path, 'plate CSV', PlateCsvError, MAX_CSV_BYTES).decode(
+        'utf-8', errors='replace').splitlines()
     lines = [ln for ln in text if ln.strip()]
     if len(lines) < 2:
         raise PlateCsvError(f'{path}: fewer than 2 rows')
@@ -92,12 +99,16 @@ def read(path, columns: dict | None = None, plate: int | None = None,
     index = {}
     if header is not None:
         names = [h.strip().lower() for h in header]
+        twice = sorted(n for n, k in Counter(names).items() if k > 1)
+        if twice:
+            raise PlateCsvError(f'{path}: column name(s) {listing(quote(n) for n in twice)} '
+                                'appear more than once in the header')
         for role in ROLES:
             given = columns.get(role)
             if isinstance(given, str):
                 if given.lower() not in names:
-                    raise PlateCsvError(f'{path}: no column {given!r} (it has '
-                                        f'{", ".join(header)[:150]})')
+                    raise PlateCsvError(f'{path}: no column {quote(given)} (it has '
+                                        f'{listing(header)})')
                 index[role] = names.index(given.lower())
             elif isinstance(given, int):
                 index[role] = given
@@ -127,8 +138,20 @@ def read(path, columns: dict | None = None, plate: int | None = None,
                             '--plate-columns, e.g. "time=0,fx=1,fy=2,fz=3,copx=4,copy=5,copz=6"')
     out_of_range = [f'{r}={c}' for r, c in index.items() if not 0 <= c < data.shape[1]]
     if out_of_range:
-        raise PlateCsvError(f'{path}: column(s) {", ".join(out_of_range)} past its '
+        raise PlateCsvError(f'{path}: column(s) {listing(out_of_range)} past its '
                             f'{data.shape[1]} columns')
+    uses = Counter(index.values())
+    shared = [r for r in ROLES if uses[index[r]] > 1]
+    if shared:
+        raise PlateCsvError(f'{path}: {" and ".join(shared[:2])} are both column '
+                            f'{index[shared[0]]}; each needs its own')
+    if header is not None:
+        for role, c in index.items():
+            other = next((r for r, aliases in _ALIASES.items()
+                          if r != role and names[c] in aliases), None)
+            if other is not None:
+                raise PlateCsvError(f'{path}: {role} is given column {c}, which the header '
+                                    f'names {quote(header[c])}, a {other} column: swapped?')
     t = data[:, index['time']]
     dt = np.diff(t)
     if not np.all(np.isfinite(t)) or np.any(dt <= 0) or np.ptp(dt) > 0.01 * np.median(dt) + 1e-9:

@@ -85,7 +85,7 @@ def sensor_voltage_v(force_n, gain):
 SPEC_RANGES = {'body_mass_kg': (30.0, 200.0), 'height_m': (1.2, 2.2), 'load_kg': (0.0, 50.0),
                'lift_duration_s': (0.3, 5.0), 'grasp_pause_s': (0.0, 5.0),
                'repetitions': (1, 20), 'rate_hz': (50.0, 10000.0), 'seed': (0, 2 ** 32 - 1)}
-MAX_SAMPLES = 2_000_000  # ~33 min at 1 kHz
+MAX_SAMPLES = 1_000_000  # ~17 min at 1 kHz; ~20 s and 2 GB to generate here
 
 
 @dataclasses.dataclass(frozen=True)

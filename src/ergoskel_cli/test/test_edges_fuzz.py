@@ -128,7 +128,7 @@ def run_case(case: Case, folder: Path) -> Outcome:
     if len(lines) != 1:
         return Outcome(case.name, 'broken', f'{len(lines)} lines on stderr: {lines[:3]}')
     line, named = lines[0], case.names(folder)
-    if len(line) > MAX_CHARS:
+    if len(line) > MAX_CHARS or line.endswith('[...]'):  # too long, or cut for being so
         return Outcome(case.name, 'broken', f'{len(line)} characters: {line[:120]}')
     if not any(n in line for n in ((named,) if isinstance(named, str) else named)):
         return Outcome(case.name, 'broken', f'does not name {named!r}: {line}')
@@ -244,6 +244,9 @@ def _out_kinds():
         ('read-only filesystem', mk(lambda d: None), lambda d: Path('/sys/ergoskel_out')),
         ('new folder under read-only filesystem', mk(lambda d: None),
          lambda d: Path('/sys/ergoskel/out')),
+        ('a name too long', mk(lambda d: None), lambda d: d / ('n' * 300), lambda d: str(d)),
+        ('a link loop', lambda d: (d / 'loop').symlink_to(d / 'loop'),
+         lambda d: d / 'loop' / 'out'),
     ]
     if os.geteuid() != 0:  # root writes through mode bits: /sys stands for read-only there
         kinds.append(('read-only folder', readonly, lambda d: d / 'ro' / 'out'))
@@ -268,16 +271,18 @@ def output_cases(trial, shared: Path) -> list[Case]:
     c3d = _c3d(trial, shared / 'base.c3d')
     cases = []
     for cmd, argv in _out_commands(lambda d: c3d).items():
-        for kind, setup, out in _out_kinds():
+        for kind, setup, out, *named in _out_kinds():
             cases.append(Case(f'{cmd}: {kind}', lambda d, a=argv, o=out: a(d, str(o(d))),
-                              lambda d, o=out: str(o(d)), setup))
+                              (named or [lambda d, o=out: str(o(d))])[0], setup))
         cases.append(Case(f'{cmd}: empty path', lambda d, a=argv: a(d, ''),
                           lambda d: 'path is empty'))
-    for kind, setup, out in _out_kinds():
+        cases.append(Case(f'{cmd}: a NUL in the path', lambda d, a=argv: a(d, str(d / 'o\0ut')),
+                          lambda d: 'NUL'))
+    for kind, setup, out, *named in _out_kinds():
         if 'folder' in kind and 'existing' in kind:
             continue  # the library regenerates its trials into an existing folder
         cases.append(Case(f'library: {kind}', lambda d, o=out: ['library', str(o(d))],
-                          lambda d, o=out: str(o(d)), setup))
+                          (named or [lambda d, o=out: str(o(d))])[0], setup))
     cases.append(Case('replay: into its own input bag',
                       lambda d: ['replay', str(d / 'bag'), '-o', str(d / 'bag' / 'out'), '-q'],
                       lambda d: str(d / 'bag' / 'out'),
@@ -303,6 +308,7 @@ def nonfinite_cases(trial, shared: Path, rng) -> list[Case]:
         'torso rate channel': (lambda t, s, v: t['torso_velocity_rad_s'].__setitem__(s, v),
                                'torso_velocity_rad_s'),
         'plate force': (lambda t, s, v: t['grf_n'].__setitem__((s, 2), v), 'plate'),
+        'plate COP': (lambda t, s, v: t['cop_y_m'].__setitem__(s, v), 'plate'),
     }
     cases = []
     for k in range(2 * ROUNDS):
@@ -328,18 +334,30 @@ def nonfinite_cases(trial, shared: Path, rng) -> list[Case]:
         runs = _nan_runs(rng, n, 10 if short else 300)
         if not short:
             runs[0] = (runs[0][0], int(rng.integers(11, 300)))
-        col = int(rng.integers(1, 4))
+        col = int(rng.integers(1, 7))
+        value = (np.nan, np.inf, -np.inf)[int(rng.integers(3))]
 
-        def edit(rows, runs=runs, col=col):
+        def edit(rows, runs=runs, col=col, value=value):
             for s, length in runs:
-                rows[s:s + length, col] = np.nan
+                rows[s:s + length, col] = value
         c3d = _c3d(trial, shared / f'csvbase_{k}.c3d', plate=False)
         csv = _plate_csv(trial, shared / f'nan_{k}.csv', edit)
-        cases.append(Case(f'plate CSV column {col}: NaN x {[r[1] for r in runs]}',
+        cases.append(Case(f'plate CSV column {col}: {value} x {[r[1] for r in runs]}',
                           lambda d, c=c3d, v=csv: ['c3d2bag', str(c), str(d / 'out'),
                                                    '--plate-csv', str(v)],
                           lambda d, v=csv: str(v),
                           accept=_filled('plate') if short else None))
+    for k in range(ROUNDS):  # a marker the graph's angles need, NaN for a while
+        m = ('RSHO', 'RASI', 'RPSI', 'RKNE')[int(rng.integers(4))]
+        frames = int(rng.integers(1, 11)) if k % 2 == 0 else int(rng.integers(11, 100))
+        s = int(rng.integers(50, 400)) * STEP
+
+        def edit(t, m=m, s=s, frames=frames):
+            t['markers'][m][s:s + frames * STEP, int(rng.integers(3))] = np.nan
+        path = _c3d(trial, shared / f'nanmarker_{k}.c3d', edit, drop=DEVICE)
+        cases.append(Case(f'{m} NaN for {frames} frames',
+                          lambda d, p=path: ['c3d2bag', str(p), str(d / 'out')],
+                          lambda d, p=path: str(p), accept=_filled(m) if frames <= 10 else None))
     c3d = _c3d(trial, shared / 'csvbase.c3d', plate=False)
     csv = _plate_csv(trial, shared / 'allnan.csv', lambda rows: rows[:, 1:].fill(np.nan))
     cases.append(Case('plate CSV all NaN', lambda d: ['c3d2bag', str(c3d), str(d / 'out'),
@@ -361,6 +379,33 @@ def units_cases(trial, shared: Path, rng) -> list[Case]:
     def kilo(t):
         t['grf_n'] *= 1e-3     # kN written as N
 
+    def cm(t):
+        for v in t['markers'].values():
+            v *= 0.1             # cm written where POINT:UNITS says mm
+    path = _c3d(trial, shared / 'units_cm.c3d', cm, drop=DEVICE)
+    cases.append(Case('cm data labelled mm', lambda d, p=path: ['c3d2bag', str(p), str(d / 'out')],
+                      lambda d, p=path: 'POINT:UNITS'))
+
+    def degrees(t):
+        t['hip_flexion_rad'] = np.degrees(t['hip_flexion_rad'])
+    path = _c3d(trial, shared / 'deg.c3d', degrees)
+    cases.append(Case('hip angle in degrees labelled rad',
+                      lambda d, p=path: ['c3d2bag', str(p), str(d / 'out')],
+                      lambda d, p=path: 'ANALOG:UNITS'))
+
+    def millivolts(t):
+        t['voltage_v'] *= 1e3
+    path = _c3d(trial, shared / 'mv.c3d', millivolts)
+    cases.append(Case('insole in mV labelled V',
+                      lambda d, p=path: ['c3d2bag', str(p), str(d / 'out')],
+                      lambda d, p=path: 'ANALOG:UNITS'))
+
+    def newtons_as_mn(t):
+        t['grf_n'] *= 1e3
+    path = _c3d(trial, shared / 'plate_mn.c3d', newtons_as_mn, drop=DEVICE[:4])
+    cases.append(Case('plate force in mN, labelled N',
+                      lambda d, p=path: ['c3d2bag', str(p), str(d / 'out')],
+                      lambda d, p=path: f'{p}: force platform'))
     kn = _c3d(trial, shared / 'plate_kn.c3d', kilo, drop=DEVICE[:4])
     cases.append(Case('plate force in kN, labelled N',
                       lambda d: ['c3d2bag', str(kn), str(d / 'out')],
@@ -406,6 +451,14 @@ def map_cases(trial, shared: Path, rng) -> list[Case]:
         'not a mapping': '- RSHO\n',
         'unknown marker': 'markers:\n  RSHOULDER: RSHO\n',
         'binary': '\x00\x01\x02',
+        'billion laughs': 'a: &a ["x","x","x","x","x","x","x","x","x"]\n' + ''.join(
+            f'{c}: &{c} [*{p},*{p},*{p},*{p},*{p},*{p},*{p},*{p},*{p}]\n'
+            for p, c in zip('abcdefgh', 'bcdefghi')) + 'markers:\n  RSHO: *i\n',
+        'a label that is a list': 'markers:\n  RSHO: [a, b]\n',
+        'a number as a key': 'markers:\n  1: RSHO\n',
+        'a 10 000-character label': 'markers:\n  RSHO: ' + 'L' * 10_000 + '\n',
+        'markers: a list': 'markers: [RSHO]\n',
+        'empty': '',
     }
     cases = []
     for name, text in texts.items():
@@ -414,7 +467,7 @@ def map_cases(trial, shared: Path, rng) -> list[Case]:
         cases.append(Case(f'marker map: {name}',
                           lambda d: ['c3d2bag', str(c3d), str(d / 'out'), '--marker-map',
                                      str(d / 'map.yaml')],
-                          lambda d: str(d / 'map.yaml'), setup))
+                          lambda d: (str(d / 'map.yaml'), str(c3d)), setup))
     headers = {
         'duplicated column': 'time,fx,fy,fz,copx,copy,fz',
         'duplicated column, case': 'time,FX,fy,fz,copx,copy,fx',
@@ -476,6 +529,10 @@ def size_cases(trial, shared: Path, rng) -> list[Case]:
         cases.append(Case(name, lambda d, p=path: ['replay', str(STOOP), '-o',
                                                    str(d / 'out'), '-q', '--params', p],
                           lambda d, p=path: p))
+    for option in ('--plate-columns', '--axes'):
+        value = 'x' * 100_000
+        cases.append(Case(f'{option} of 100 kB', lambda d, o=option, v=value: [
+            'c3d2bag', str(c3d), str(d / 'out'), o, v], lambda d, o=option: o))
     fault = 'nan:insole@2+' + '1' * 10_000
     cases.append(Case('a 10 kB fault spec', lambda d: ['replay', str(STOOP), '-o',
                                                        str(d / 'out'), '-q', '--fault', fault],
@@ -501,6 +558,14 @@ def argument_cases(trial, shared: Path, rng) -> list[Case]:
         (['synth', 'OUT', '--repetitions', '0'], '--repetitions'),
         (['synth', 'OUT', '--rate-hz', '0'], '--rate-hz'),
         (['tune', str(STOOP), '-o', 'OUT', '--assist', '0'], '--assist'),
+        (['tune', str(STOOP), '-o', 'OUT', '--assist', *['50'] * 3], '--assist'),
+        (['tune', str(STOOP), '-o', 'OUT', '--assist', *[str(a) for a in range(1, 40)]],
+         '--assist'),
+        (['synth', 'OUT', '--repetitions', '20', '--rate-hz', '10000', '--lift-duration-s', '5'],
+         'samples'),
+        (['experiments', str(STOOP), '-o', 'OUT', '--jobs', '1000'], '--jobs'),
+        (['replay', str(STOOP), '-o', 'OUT', '-q', '--params', ''], '--params'),
+        (['c3d2bag', 'C3D', 'OUT', '--plate-csv', ''], '--plate-csv'),
         (['calibrate', '-o', 'OUT'], 'calibrate'),
         (['replay', str(STOOP), '-o', 'OUT', '-q', '--fault', 'dropout:joints@999+0.1'],
          'dropout:joints@999+0.1'),

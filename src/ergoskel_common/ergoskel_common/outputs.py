@@ -22,7 +22,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from .refusal import quote
+from .refusal import QUOTE_CHARS, quote
 
 
 class OutputError(ValueError):
@@ -55,7 +55,16 @@ def check_new(path: str | os.PathLike, what: str = 'output', inputs=()) -> Path:
     try:
         return _check_new(Path(path), what, inputs)
     except OSError as exc:  # a name too long, a loop of links: what the system says
-        raise OutputError(f'{quote(str(path))}: {exc.strerror or type(exc).__name__}') from None
+        raise OutputError(f'{_short(path)}: {exc.strerror or type(exc).__name__}') from None
+    except RuntimeError:  # pathlib's resolve() on a loop of links
+        raise OutputError(f'{_short(path)}: a loop of symbolic links') from None
+
+
+def _short(path) -> str:
+    """``path`` with each part of over :data:`QUOTE_CHARS` characters cut, for a refusal."""
+    parts = str(path).split(os.sep)
+    return os.sep.join(p if len(p) <= QUOTE_CHARS else p[:QUOTE_CHARS - 3] + '...'
+                       for p in parts)
 
 
 def _check_new(path: Path, what: str, inputs) -> Path:
@@ -83,7 +92,7 @@ def check_into(path: str | os.PathLike, what: str = 'output folder') -> Path:
     try:
         return _check_into(Path(path), what)
     except OSError as exc:
-        raise OutputError(f'{quote(str(path))}: {exc.strerror or type(exc).__name__}') from None
+        raise OutputError(f'{_short(path)}: {exc.strerror or type(exc).__name__}') from None
 
 
 def _check_into(path: Path, what: str) -> Path:

@@ -52,6 +52,7 @@ from ergoskel_safety_proof.fault_sweep import violations
 from .loop import Margins, margins
 
 ASSISTS = (25.0, 50.0, 75.0, 100.0)
+MAX_ASSISTS = 8  # each level is a run per trial per candidate
 MIN_PHASE_DEG = 45.0
 MIN_GAIN_DB = 6.0
 # Search box, log10 of each gain, inside PidParams' ranges.
@@ -245,6 +246,9 @@ def tune(bags: Sequence[str | Path], out_dir: str | Path, params: GraphParams | 
         raise ValueError('tune: no trial bags given')
     if grid < 2 or max_evals < 0:
         raise ValueError(f'tune: grid {grid} (at least 2) and max_evals {max_evals} (at least 0)')
+    if not 1 <= len(set(assists)) == len(assists) <= MAX_ASSISTS:
+        raise ValueError(f'tune: --assist takes 1 to {MAX_ASSISTS} different levels, not '
+                         f'{len(assists)} ({len(set(assists))} different)')
     names = ['kp', 'ki'] + (['kd', 'derivative_filter_tau_s'] if derivative else [])
     t0 = time.perf_counter()
     with atomic_dir(Path(out_dir)) as tmp, Runner(jobs, scheduler, 'tune') as runner:

@@ -27,7 +27,7 @@ import yaml
 from rosbags.serde import SerdeError
 
 from ergoskel_common.outputs import atomic_dir
-from ergoskel_common.refusal import listing
+from ergoskel_common.refusal import listing, quote
 
 from .codec import FieldError, FixedLayout, LayoutMismatch, get_field
 from .mcapfile import (BuiltChunk, ChannelOut, McapError, McapPlan, build_chunk, finish_mcap,
@@ -88,10 +88,10 @@ def _metadata(bag: Path) -> dict:
     compression = info.get('compression_mode') or ''
     total = _field(info, 'message_count', int, meta_path)
     if storage != 'mcap':
-        raise BagError(f'{meta_path}: storage {storage!r}; ergoskel reads MCAP bags (convert '
+        raise BagError(f'{meta_path}: storage {quote(storage)}; ergoskel reads MCAP bags (convert '
                        f'with: ros2 bag convert, or rosbags-convert)')
     if compression:
-        raise BagError(f'{meta_path}: compression mode {compression!r}; ergoskel reads bags '
+        raise BagError(f'{meta_path}: compression mode {quote(compression)}; ergoskel reads bags '
                        f'with chunk compression (ros2 bag record --storage mcap)')
     if not files or any(not isinstance(f, str) or Path(f).name != f or f in ('.', '..')
                         for f in files):
@@ -162,7 +162,7 @@ def read_topics(path: str | Path, topics: Sequence[Topic], progress: Progress | 
                                    f'expected {want[ch.topic].msgtype}')
                 if ch.message_encoding != 'cdr':
                     raise BagError(f'{file}: topic {ch.topic} is encoded '
-                                   f'{ch.message_encoding!r}, not cdr')
+                                   f'{quote(ch.message_encoding)}, not cdr')
                 if ch.count:
                     found.setdefault(ch.topic, []).append(ch)
     meta_path = bag / 'metadata.yaml'

@@ -201,7 +201,7 @@ def inject(inputs: dict, faults, params: GraphParams) -> tuple[dict, tuple[Sched
             try:
                 params.updated(spec.node, dict(spec.values))
             except ParamError as exc:
-                raise ParamError(f'fault {spec.text!r}: refused: {exc}') from None
+                raise ParamError(f'fault {quote(spec.text)}: refused: {exc}') from None
             schedule.append(Scheduled(at, 'param', spec.node, spec.values))
         else:
             schedule.append(Scheduled(at, spec.kind))

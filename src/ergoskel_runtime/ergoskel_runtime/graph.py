@@ -34,6 +34,7 @@ import numpy as np
 
 from ergoskel_common.param_file import declared_type_error, load_nodes
 from ergoskel_common.params import ParamError, build, infos
+from ergoskel_common.refusal import quote
 from ergoskel_control.pid import Pid, PidParams
 from ergoskel_control.safety import Fault, FrozenRun, SafetyParams, Supervisor, frozen_flags, \
     reading_faults
@@ -90,7 +91,7 @@ class GraphParams:
         double: ``ros2 param set /pid kp 10`` is refused, ``10.0`` is not).
         """
         if node not in NODE_PARAMS:
-            raise ParamError(f'unknown node {node!r}; known: {", ".join(NODE_PARAMS)}')
+            raise ParamError(f'unknown node {quote(node)}; known: {", ".join(NODE_PARAMS)}')
         declared = {i.name: i for i in infos(NODE_PARAMS[node])}
         for name, value in values.items():
             refused = name in declared and declared_type_error(declared[name], value)

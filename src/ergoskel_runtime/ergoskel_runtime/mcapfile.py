@@ -33,6 +33,8 @@ from pathlib import Path
 import numpy as np
 import zstandard
 
+from ergoskel_common.refusal import quote
+
 from .codec import FixedLayout, every_byte
 
 MAGIC = b'\x89MCAP0\r\n'
@@ -379,7 +381,7 @@ def _decompress(compression: str, data: bytes, size: int, what: str) -> bytes:
             with lz4.frame.LZ4FrameDecompressor() as lz4d:
                 out = lz4d.decompress(data, max_length=size + 1)
         else:
-            raise McapError(f'{what} has unsupported compression {compression!r}')
+            raise McapError(f'{what} has unsupported compression {quote(compression)}')
     except (zstandard.ZstdError, RuntimeError) as exc:  # lz4.frame raises RuntimeError
         raise McapError(f'{what} does not decompress ({exc})') from None
     if len(out) != size:
@@ -555,7 +557,7 @@ def read_mcap(path: Path, wanted: Callable[[str], bool],
             f = _Fields(data, a, b, 'the header')
             profile, library = f.string(), f.string()
             if profile != 'ros2':
-                raise McapError(f'profile {profile!r}, not a ROS 2 bag (profile ros2)')
+                raise McapError(f'profile {quote(profile)}, not a ROS 2 bag (profile ros2)')
         elif op in (SCHEMA, CHANNEL):
             define(data, op, a, b, where)
         elif op == MESSAGE:

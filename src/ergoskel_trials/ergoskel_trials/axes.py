@@ -26,6 +26,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ergoskel_common.refusal import quote
+
 MAX_TILT_DEG = 30.0        # the pelvis above the heel leans ~6 deg forward of vertical standing
 MAX_DISAGREE_DEG = 60.0
 SNAP_DEG = 10.0
@@ -58,7 +60,7 @@ def parse(text: str) -> tuple[np.ndarray, np.ndarray]:
         v[_NAMES.index(name)] = sign
         vecs.append(v)
     if len(parts) != 2 or len(vecs) != 2 or abs(vecs[0] @ vecs[1]) > 0.5:
-        raise AxesError(f'--axes {text!r}: give the lab axes that point anterior and up, '
+        raise AxesError(f'--axes {quote(text)}: give the lab axes that point anterior and up, '
                         'e.g. "x,z" or "-y,z" (two different axes)')
     return vecs[0], vecs[1]
 

@@ -138,7 +138,9 @@ def load_map(path) -> dict:
     """
     path = Path(path)
     doc = read_yaml(path, 'label map', C3dError)
-    doc = {} if doc is None else doc
+    if doc is None or doc == {}:
+        raise C3dError(f'{path}: label map maps nothing (expected markers: and analogs: '
+                       'blocks)')
     if not isinstance(doc, dict):
         raise C3dError(f'{path}: label map must be a mapping with keys markers and analogs')
     unknown = sorted(str(k) for k in set(doc) - {'markers', 'analogs'})
@@ -188,6 +190,12 @@ def _markers(path: Path, data: dict, labels: list, marker_map: dict, required: d
     if not units:  # Vicon's and most systems' unit; the plausibility checks catch a wrong one
         scale = 1e-3
         notes.append('POINT:UNITS empty: markers taken as mm')
+    known = {lb.strip() for lb in labels} | {L.bare(lb) for lb in labels}
+    absent = [m for m, lb in marker_map.items() if lb not in known and L.bare(lb) not in known]
+    if absent:
+        raise C3dError(f'{path}: the label map gives {absent[0]} the label '
+                       f'{quote(marker_map[absent[0]])}, which the file does not have (it has '
+                       f'{listing(lb for lb in labels if lb.strip())})')
     gap = _gaps(data)
     n = gap.shape[1]
     usable = (lambda k: np.count_nonzero(~gap[k]) >= 2) if n else (lambda k: False)
@@ -197,7 +205,7 @@ def _markers(path: Path, data: dict, labels: list, marker_map: dict, required: d
     if missing:
         raise C3dError(L.refusal(str(path), missing, labels))
     if found and scale is None:
-        raise C3dError(f'{path}: POINT:UNITS is {units!r}; expected mm, cm or m')
+        raise C3dError(f'{path}: POINT:UNITS is {quote(units)}; expected mm, cm or m')
     out, filled, long_gaps = {}, {}, []
     frames = np.arange(n)
     for m, idx in found.items():
@@ -238,12 +246,15 @@ def _analogs(path: Path, data: dict, analog_map: dict) -> dict:
     found = {}
     for signal, label in analog_map.items():
         k = index.get(label, index.get(L.bare(label)))
+        if k is None and label != DEFAULT_ANALOG_MAP[signal]:  # named, so meant to be there
+            raise C3dError(f'{path}: the label map gives {signal} the channel {quote(label)}, '
+                           f'which the file does not have (it has {listing(labels)})')
         if k is None:
             continue
         kind = _kind(signal)
         scale = _ANALOG_UNITS[kind].get(units[k].lower())
         if scale is None:
-            raise C3dError(f'{path}: analog channel {label} ({signal}) is in {units[k]!r}; '
+            raise C3dError(f'{path}: analog channel {label} ({signal}) is in {quote(units[k])}; '
                            f'expected {" or ".join(u for u in _ANALOG_UNITS[kind] if u)}')
         found[signal] = ch[k] * scale
     return found
@@ -488,7 +499,7 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
     analog_map = _merged(str(path), 'analog map', analog_map, DEFAULT_ANALOG_MAP,
                          DEFAULT_ANALOG_MAP)
     if plate_feet not in ('auto', 'right', 'both'):
-        raise C3dError(f'{path}: --plate-feet {plate_feet!r}; give auto, right or both')
+        raise C3dError(f'{path}: --plate-feet {quote(plate_feet)}; give auto, right or both')
     check_new(out, 'bag folder')
     try:
         axes_given = A.parse(axes) if axes else None

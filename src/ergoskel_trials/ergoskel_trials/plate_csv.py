@@ -93,7 +93,7 @@ def read(path, columns: dict | None = None, plate: int | None = None,
     """``{'t_s', 'force_n' (n, 3), 'cop_m' (n, 3), 'columns': how they were found}``."""
     path = Path(path)
     if length_unit not in _LENGTH_M:
-        raise PlateCsvError(f'{path}: COP unit {length_unit!r}; give m or mm')
+        raise PlateCsvError(f'{path}: COP unit {quote(length_unit)}; give m or mm')
     header, data = _rows(path)
     columns = dict(columns or {})
     index = {}

@@ -253,14 +253,15 @@ def _out_kinds():
     return kinds
 
 
-def _out_commands(c3d_path: Callable[[Path], Path]):
+def _out_commands(c3d_path: Callable[[Path], Path], bag: Path = STOOP,
+                  weight_shift: Path = WEIGHT_SHIFT):
     """Every command that writes, with its arguments around the output path."""
-    lifts = [str(STOOP)]
+    lifts = [str(bag)]
     return {
-        'replay': lambda d, o: ['replay', str(STOOP), '-o', o, '-q'],
+        'replay': lambda d, o: ['replay', str(bag), '-o', o, '-q'],
         'synth': lambda d, o: ['synth', o],
         'c3d2bag': lambda d, o: ['c3d2bag', str(c3d_path(d)), o],
-        'calibrate': lambda d, o: ['calibrate', '--weight-shift', str(WEIGHT_SHIFT), '-o', o],
+        'calibrate': lambda d, o: ['calibrate', '--weight-shift', str(weight_shift), '-o', o],
         'validate': lambda d, o: ['validate', *lifts, '-o', o],
         'experiments': lambda d, o: ['experiments', *lifts, '-o', o],
         'tune': lambda d, o: ['tune', *lifts, '-o', o, '--grid', '2', '--max-evals', '0'],
@@ -626,6 +627,22 @@ def argument_cases(trial, shared: Path, rng) -> list[Case]:
         argv = ['replay', str(STOOP), '-o', 'OUT', '-q', '--fault', spec]
         cases.append(Case(f'fault {spec}', fill(argv, ''), lambda d, s=spec: s[:40]))
     return cases
+
+
+@pytest.mark.parametrize('kind', [k[0] for k in _out_kinds()])
+@pytest.mark.parametrize('command', list(_out_commands(lambda d: d)))
+def test_an_output_path_is_refused_before_any_work(command, kind, tmp_path):
+    # Every input is missing: a refusal that names the output was made before any reading.
+    setup, out, *named = next(k[1:] for k in _out_kinds() if k[0] == kind)
+    missing = tmp_path / 'missing'
+    argv = _out_commands(lambda d: missing, bag=missing, weight_shift=missing)[command]
+    case = Case(f'{command}: {kind}', lambda d: argv(d, str(out(d))),
+                (named or [lambda d: str(out(d))])[0], setup)
+    outcome = run_case(case, tmp_path / 'case')
+    with contextlib.suppress(OSError):
+        (tmp_path / 'case' / 'ro').chmod(0o755)
+    assert outcome.how == 'refused', outcome.why
+    assert str(missing) not in outcome.why
 
 
 CLASSES = {

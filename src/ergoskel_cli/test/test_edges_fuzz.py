@@ -534,6 +534,12 @@ def size_cases(trial, shared: Path, rng) -> list[Case]:
         value = 'x' * 100_000
         cases.append(Case(f'{option} of 100 kB', lambda d, o=option, v=value: [
             'c3d2bag', str(c3d), str(d / 'out'), o, v], lambda d, o=option: o))
+    huge = shared / 'huge.c3d'
+    huge.write_bytes((shared / 'size.c3d').read_bytes())
+    with open(huge, 'r+b') as f:
+        f.truncate(300 * 1024 * 1024)  # sparse: its header says C3D, its size says no
+    cases.append(Case('a 300 MB C3D', lambda d: ['c3d2bag', str(huge), str(d / 'out')],
+                      lambda d: str(huge)))
     fault = 'nan:insole@2+' + '1' * 10_000
     cases.append(Case('a 10 kB fault spec', lambda d: ['replay', str(STOOP), '-o',
                                                        str(d / 'out'), '-q', '--fault', fault],

@@ -25,6 +25,9 @@ import numpy as np
 # damaged one is given up within seconds and a long trial of 100 MB still has 100 s.
 READ_TIMEOUT_S = 3.0
 READ_S_PER_MB = 1.0
+# A lift trial is a few MB; an hour of 100 markers at 200 Hz is ~1 GB. Past this a file is
+# refused before ezc3d sees it: a sparse file of a few bytes on disk could claim any size.
+MAX_C3D_BYTES = 256 * 1024 * 1024
 _PROCESSORS = {84: 'Intel', 85: 'DEC', 86: 'MIPS'}
 
 
@@ -47,6 +50,9 @@ def check_header(path: Path) -> dict:
     ``processor``.
     """
     size = path.stat().st_size
+    if size > MAX_C3D_BYTES:
+        raise C3dReadError(f'{path}: {size} bytes, over the limit of {MAX_C3D_BYTES} bytes for '
+                           'a C3D trial; cut it to the lift')
     if size < 1024:
         raise C3dReadError(f'{path}: not a C3D file ({size} bytes; a C3D has at least a '
                            '512-byte header and a parameter block)')

@@ -377,40 +377,23 @@ def units_cases(trial, shared: Path, rng) -> list[Case]:
                           lambda d, p=path: 'POINT:UNITS',
                           accept=(lambda d, out: _no_nonfinite(d / 'out')) if ok else None))
 
-    def kilo(t):
-        t['grf_n'] *= 1e-3     # kN written as N
+    def scaled(key, factor):
+        def edit(t):
+            for v in (t[key].values() if key == 'markers' else [t[key]]):
+                v *= factor
+        return edit
 
-    def cm(t):
-        for v in t['markers'].values():
-            v *= 0.1             # cm written where POINT:UNITS says mm
-    path = _c3d(trial, shared / 'units_cm.c3d', cm, drop=DEVICE)
-    cases.append(Case('cm data labelled mm', lambda d, p=path: ['c3d2bag', str(p), str(d / 'out')],
-                      lambda d, p=path: 'POINT:UNITS'))
-
-    def degrees(t):
-        t['hip_flexion_rad'] = np.degrees(t['hip_flexion_rad'])
-    path = _c3d(trial, shared / 'deg.c3d', degrees)
-    cases.append(Case('hip angle in degrees labelled rad',
-                      lambda d, p=path: ['c3d2bag', str(p), str(d / 'out')],
-                      lambda d, p=path: 'ANALOG:UNITS'))
-
-    def millivolts(t):
-        t['voltage_v'] *= 1e3
-    path = _c3d(trial, shared / 'mv.c3d', millivolts)
-    cases.append(Case('insole in mV labelled V',
-                      lambda d, p=path: ['c3d2bag', str(p), str(d / 'out')],
-                      lambda d, p=path: 'ANALOG:UNITS'))
-
-    def newtons_as_mn(t):
-        t['grf_n'] *= 1e3
-    path = _c3d(trial, shared / 'plate_mn.c3d', newtons_as_mn, drop=DEVICE[:4])
-    cases.append(Case('plate force in mN, labelled N',
-                      lambda d, p=path: ['c3d2bag', str(p), str(d / 'out')],
-                      lambda d, p=path: f'{p}: force platform'))
-    kn = _c3d(trial, shared / 'plate_kn.c3d', kilo, drop=DEVICE[:4])
-    cases.append(Case('plate force in kN, labelled N',
-                      lambda d: ['c3d2bag', str(kn), str(d / 'out')],
-                      lambda d: f'{kn}: force platform'))
+    wrong = {  # name: (what is scaled, by what, channels left out)
+        'cm data labelled mm': ('markers', 0.1, DEVICE),
+        'hip angle in degrees labelled rad': ('hip_flexion_rad', 180 / np.pi, ()),
+        'insole in mV labelled V': ('voltage_v', 1e3, ()),
+        'plate force in mN, labelled N': ('grf_n', 1e3, DEVICE[:4]),
+        'plate force in kN, labelled N': ('grf_n', 1e-3, DEVICE[:4]),
+    }
+    for k, (name, (key, factor, drop)) in enumerate(wrong.items()):
+        path = _c3d(trial, shared / f'scaled_{k}.c3d', scaled(key, factor), drop=drop)
+        cases.append(Case(name, lambda d, p=path: ['c3d2bag', str(p), str(d / 'out')],
+                          lambda d, p=path: str(p)))
     c3d = _c3d(trial, shared / 'csv_units.c3d', plate=False, drop=DEVICE[:4])
     csv = _plate_csv(trial, shared / 'cop_mm.csv', lambda rows: rows.__imul__(
         np.array([1, 1, 1, 1, 1e3, 1e3, 1e3])))

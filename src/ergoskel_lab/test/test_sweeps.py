@@ -62,9 +62,9 @@ def test_a_pool_of_two_gives_the_serial_results(serial):
 
 
 def test_a_pool_freezes_what_this_process_holds_while_it_runs_and_no_longer(serial):
-    assert gc.get_freeze_count() == 0
+    assert gc.get_freeze_count() <= sweep._FROZEN_BY_PYTHON  # Python 3.12's own, if any
     with Runner(jobs=2) as runner:
-        assert gc.get_freeze_count() > 0     # the workers' collector leaves it alone
+        assert gc.get_freeze_count() > 1000  # the workers' collector leaves it alone
         same(runner.map(run_one, TASKS), serial)
     assert gc.get_freeze_count() == 0
     gc.freeze()                              # frozen by someone else: left as it was

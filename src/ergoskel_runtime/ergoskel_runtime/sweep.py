@@ -39,6 +39,10 @@ from . import topics as T
 from .bagio import read_topics
 from .replay import check_inputs
 
+# CPython 3.12 starts with some of its own objects frozen (375 on 3.12.1; none on 3.11 or
+# 3.13): those are nobody's to keep, so a count up to this one is taken as nothing frozen.
+_FROZEN_BY_PYTHON = gc.get_freeze_count()
+
 
 def _lock_arrays(inputs: dict) -> dict:
     """Make the cached columns read-only: a run that wrote into them would change the next."""
@@ -125,7 +129,7 @@ class Runner:
             # every page that holds one (CPython's gc.freeze advice): a parallel sweep then
             # costs the serial one's CPU (measured: tune's 96 runs 7.4 CPU s, not 7.9).
             # Not if something else froze objects: unfreezing would release theirs too.
-            self._froze = gc.get_freeze_count() == 0
+            self._froze = gc.get_freeze_count() <= _FROZEN_BY_PYTHON
             if self._froze:
                 gc.freeze()
             self._pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=_start_method(),

@@ -557,6 +557,8 @@ def argument_cases(trial, shared: Path, rng) -> list[Case]:
         (['replay', str(STOOP), '-o', 'OUT', '-q', '--params', ''], '--params'),
         (['c3d2bag', 'C3D', 'OUT', '--plate-csv', ''], '--plate-csv'),
         (['calibrate', '-o', 'OUT'], 'calibrate'),
+        (['frobnicate'], 'frobnicate'),
+        (['synth', 'OUT', '--posture', 'handstand' * 20], '--posture'),
         (['replay', str(STOOP), '-o', 'OUT', '-q', '--fault', 'dropout:joints@999+0.1'],
          'dropout:joints@999+0.1'),
         (['replay', str(STOOP), '-o', 'OUT', '-q', '--fault', 'nan:insole@-1+0.5'],

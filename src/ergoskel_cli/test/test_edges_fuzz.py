@@ -400,6 +400,10 @@ def units_cases(trial, shared: Path, rng) -> list[Case]:
     cases.append(Case('plate CSV COP in mm, read as m',
                       lambda d: ['c3d2bag', str(c3d), str(d / 'out'), '--plate-csv', str(csv)],
                       lambda d: str(csv)))
+    metres = _plate_csv(trial, shared / 'cop_m.csv')
+    cases.append(Case('plate CSV COP in m, read as mm',
+                      lambda d: ['c3d2bag', str(c3d), str(d / 'out'), '--plate-csv', str(metres),
+                                 '--plate-unit', 'mm'], lambda d: str(metres)))
     for k in range(ROUNDS):  # a marker at exactly (0, 0, 0), residual 0: a gap
         m = ('RSHO', 'RASI', 'RPSI', 'RKNE')[int(rng.integers(4))]
         frames = int(rng.integers(1, 11)) if k % 2 == 0 else int(rng.integers(11, 200))
@@ -428,6 +432,8 @@ def map_cases(trial, shared: Path, rng) -> list[Case]:
     texts = {
         'duplicate key': 'markers:\n  RSHO: RSHO\n  RSHO: RASI\n',
         'two markers from one label': 'markers:\n  RSHO: RSHO\n  RKNE: RSHO\n',
+        'a label another marker reads as it is spelt': 'markers:\n  RKNE: " r sho"\n',
+        'a channel another signal reads': 'analogs:\n  hip_flexion_rad: TORSO_FLEXION\n',
         'two analogs from one channel': 'analogs:\n  voltage0: FFS1\n  voltage1: FFS1\n',
         'a default channel taken twice': 'analogs:\n  voltage0: FFS2\n',
         'nested 3000 deep': 'markers: ' + '[' * 3000 + '\n',
@@ -564,6 +570,10 @@ def argument_cases(trial, shared: Path, rng) -> list[Case]:
         (['replay', str(STOOP), '-o', 'OUT', '-q', '--fault', 'nan:insole@-1+0.5'],
          'nan:insole@-1+0.5'),
         (['replay', str(STOOP), '-o', 'OUT', '-q', '--fault', 'rearm@5'], 'rearm@5'),
+        (['replay', str(STOOP), '-o', 'OUT', '-q', '--fault', 'nan:insole@2.0001+0.0001'],
+         'nan:insole@2.0001+0.0001'),
+        (['replay', str(STOOP), '-o', 'OUT', '-q', '--fault', 'reorder:joints@2+0.001'],
+         'reorder:joints@2+0.001'),
         (['replay', str(STOOP), '-o', 'OUT', '-q', '--fault', 'jump:joints@2+1e12'],
          'jump:joints@2+1e12'),
         (['replay', str(STOOP), '-o', 'OUT', '-q', '--fault', 'param:pid.kp=' + '[' * 190

@@ -24,8 +24,9 @@ The graph reads the faulted topics; the simulated motor still moves with the
 hip as it really moved (a broken encoder does not stop a hip).
 
 A fault that would do nothing is refused, not listed as injected: a window
-that starts before the trial or after its last insole sample, a ``rearm``
-with no e-stop or signal fault before it. A spec is at most
+that starts before the trial or after its last insole sample, or holds no
+sample of its topic (two, to reorder), a ``rearm`` with no e-stop or signal
+fault before it. A spec is at most
 :data:`MAX_SPEC_CHARS` characters, a run takes at most :data:`MAX_FAULTS`,
 and every time is finite and within :data:`MAX_TIME_S` of the start.
 """
@@ -196,6 +197,12 @@ def inject(inputs: dict, faults, params: GraphParams) -> tuple[dict, tuple[Sched
         at = t0 + int(round(spec.start_s * 1e9))
         if spec.kind in SIGNAL_KINDS:
             name = TARGETS[spec.target]
+            stamps = sensed[name]['stamp_ns']
+            hit = np.count_nonzero(stamps >= at) if spec.kind == 'jump' else np.count_nonzero(
+                _window(stamps, at, int(round(spec.span_s * 1e9))))
+            if hit < (2 if spec.kind == 'reorder' else 1):
+                raise FaultError(f'fault {quote(spec.text)}: its window holds {hit} sample(s) of '
+                                 f'{name}, so it would change nothing')
             sensed[name] = _apply(sensed[name], spec, t0, params)
         elif spec.kind == 'param':
             try:

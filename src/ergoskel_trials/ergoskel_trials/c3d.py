@@ -65,8 +65,9 @@ MIN_BODY_SPAN_M, MAX_BODY_SPAN_M = 0.05, 3.0
 # ... the plate's peak load lies between a fifth of the lightest wearer's weight and six
 # times the heaviest's (TorqueParams.body_mass_kg: 30-200 kg; its value when one is given),
 MIN_PLATE_BW, MAX_PLATE_BW = 0.2, 6.0
-# ... and the loaded plate's COP comes within a metre of the right heel at some time.
+# ... the loaded plate's COP comes within a metre of the right heel at some time,
 MAX_COP_TO_HEEL_M = 1.0
+MIN_COP_SPREAD_M = 0.002   # ... and moves more than 2 mm: m read as mm shrinks it 1000 times
 DEFAULT_RATE_HZ = 1000.0   # the controller's (PidParams.sample_period_s)
 PROVENANCE_KEY = 'ergoskel.provenance'  # metadata custom_data; ergoskel_runtime.replay reads it
 
@@ -204,6 +205,11 @@ def _markers(path: Path, data: dict, labels: list, marker_map: dict, required: d
     missing = {m: why for m, why in required.items() if m not in found}
     if missing:
         raise C3dError(L.refusal(str(path), missing, labels))
+    for m in marker_map:  # a mapped label must not feed a marker another one reads too
+        twin = next((o for o in found if o != m and m in found and found[o] == found[m]), None)
+        if twin:
+            raise C3dError(f'{path}: the label map\'s {m} and {twin} both come from point '
+                           f'{quote(labels[found[m][0]])}; give each its own label')
     if found and scale is None:
         raise C3dError(f'{path}: POINT:UNITS is {quote(units)}; expected mm, cm or m')
     out, filled, long_gaps = {}, {}, []
@@ -243,7 +249,7 @@ def _analogs(path: Path, data: dict, analog_map: dict) -> dict:
     for k, label in enumerate(labels):
         index.setdefault(label, k)
         index.setdefault(L.bare(label), k)
-    found = {}
+    found, taken = {}, {}
     for signal, label in analog_map.items():
         k = index.get(label, index.get(L.bare(label)))
         if k is None and label != DEFAULT_ANALOG_MAP[signal]:  # named, so meant to be there
@@ -251,6 +257,11 @@ def _analogs(path: Path, data: dict, analog_map: dict) -> dict:
                            f'which the file does not have (it has {listing(labels)})')
         if k is None:
             continue
+        twin = next((s for s, j in taken.items() if j == k), None)
+        if twin:
+            raise C3dError(f'{path}: analog channel {quote(labels[k])} would feed both {twin} '
+                           f'and {signal}; give each its own channel')
+        taken[signal] = k
         kind = _kind(signal)
         scale = _ANALOG_UNITS[kind].get(units[k].lower())
         if scale is None:
@@ -358,6 +369,11 @@ def _check_plate_units(plate: dict, markers: dict, params, min_force_n: float) -
                        'force units, or nobody on it? (--plate N, --no-plate)')
     cop = plate['cop_m'][load >= min_force_n]
     cop = cop[np.all(np.isfinite(cop), axis=1)]
+    spread = float(np.max(np.ptp(cop, axis=0))) if cop.shape[0] > 1 else math.inf
+    if spread < MIN_COP_SPREAD_M:
+        raise C3dError(f'{where}: implausible: the loaded plate\'s COP moves {spread * 1e3:.3g} '
+                       f'mm in all the trial (a person sways more than '
+                       f'{MIN_COP_SPREAD_M * 1e3:g} mm): wrong COP units (--plate-unit)?')
     if 'RHEE' in markers and cop.size:
         near = float(np.min(np.linalg.norm(markers['RHEE'] - np.median(cop, axis=0), axis=1)))
         if near > MAX_COP_TO_HEEL_M:

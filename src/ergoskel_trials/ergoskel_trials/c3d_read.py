@@ -5,8 +5,11 @@ garbage and formats ezc3d cannot read never reach it; after the read,
 :func:`check_frames` compares the frames the file promises with the frames
 its bytes hold, so a truncated file is refused in one line. ezc3d 1.7 blocks for minutes, or for ever, on some damaged
 parameter sections (c3d.org sample18 and sample22 among them): :func:`read`
-runs it in a forked child and gives up after :data:`READ_TIMEOUT_S` plus
-:data:`READ_S_PER_MB` per megabyte. The
+runs it in a forked child and gives up once the child has spent
+:data:`READ_TIMEOUT_S` plus :data:`READ_S_PER_MB` per megabyte of CPU (of
+wall time where the system does not say what a process spent, and never more
+than :data:`WALL_FACTOR` times that in wall time): a busy machine slows a
+read without making it give up. The
 file is read once; the force platforms are computed from that same read, and
 only when asked for.
 
@@ -16,7 +19,9 @@ What comes back is plain data (numpy arrays, lists, strings): see :func:`read`.
 from __future__ import annotations
 
 import multiprocessing
+import os
 import struct
+import time
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +30,7 @@ import numpy as np
 # damaged one is given up within seconds and a long trial of 100 MB still has 100 s.
 READ_TIMEOUT_S = 3.0
 READ_S_PER_MB = 1.0
+WALL_FACTOR = 20.0   # a child that neither finishes nor spins (blocked) is given up too
 # A lift trial is a few MB; an hour of 100 markers at 200 Hz is ~1 GB. Past this a file is
 # refused before ezc3d sees it: a sparse file of a few bytes on disk could claim any size.
 MAX_C3D_BYTES = 256 * 1024 * 1024
@@ -157,9 +163,9 @@ def read(path: Path, platforms: bool, timeout_s: float | None = None) -> dict:
     proc.start()
     child.close()
     try:
-        if not parent.poll(timeout_s):
+        if not _answered(parent, proc.pid, timeout_s):
             raise C3dReadError(f'{path}: ezc3d did not finish reading it in {timeout_s:.3g} s '
-                               '(a damaged parameter section?); refused')
+                               'of its CPU (a damaged parameter section?); refused')
         status, value = parent.recv()
     except EOFError:
         raise C3dReadError(f'{path}: ezc3d crashed reading it (exit code '
@@ -174,6 +180,29 @@ def read(path: Path, platforms: bool, timeout_s: float | None = None) -> dict:
     value['header'] = header
     check_frames(path, value)
     return value
+
+
+def _cpu_s(pid: int) -> float | None:
+    """User plus system CPU seconds the process ``pid`` has spent (Linux /proc), or None."""
+    try:
+        fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def _answered(conn, pid: int, budget_s: float) -> bool:
+    """Whether ``conn`` has something to read before the child ``pid`` has spent
+    ``budget_s`` of CPU (wall time where that is unknown), within ``WALL_FACTOR`` times it."""
+    start = time.monotonic()
+    while True:
+        spent = _cpu_s(pid)
+        waited = time.monotonic() - start
+        if (spent if spent is not None else waited) >= budget_s or \
+                waited >= WALL_FACTOR * budget_s:
+            return conn.poll()
+        if conn.poll(0.05):
+            return True
 
 
 def _word_pair(values) -> int | None:

@@ -3,15 +3,14 @@
 The 512-byte header is checked by hand first (:func:`check_header`), so that
 garbage and formats ezc3d cannot read never reach it; after the read,
 :func:`check_frames` compares the frames the file promises with the frames
-its bytes hold, so a truncated file is refused in one line. ezc3d 1.7 blocks for minutes, or for ever, on some damaged
-parameter sections (c3d.org sample18 and sample22 among them): :func:`read`
-runs it in a forked child and gives up once the child has spent
-:data:`READ_TIMEOUT_S` plus :data:`READ_S_PER_MB` per megabyte of CPU (of
-wall time where the system does not say what a process spent, and never more
-than :data:`WALL_FACTOR` times that in wall time): a busy machine slows a
-read without making it give up. The
-file is read once; the force platforms are computed from that same read, and
-only when asked for.
+its bytes hold, so a truncated file is refused in one line. ezc3d 1.7 spins
+for minutes, or for ever, on some damaged parameter sections (c3d.org sample18
+and sample22 among them): :func:`read` runs it in a forked child and gives up
+once the child has spent :data:`READ_TIMEOUT_S` plus :data:`READ_S_PER_MB` per
+megabyte of CPU (wall time where the system does not say what a process
+spent; never more than :data:`WALL_FACTOR` times that in wall time), so a busy
+machine slows a read without making it give up. The file is read once; the
+force platforms are computed from that same read, and only when asked for.
 
 What comes back is plain data (numpy arrays, lists, strings): see :func:`read`.
 """

@@ -215,6 +215,10 @@ def _ranged(kind: type, low=None, high=None, low_open: bool = False):
     return parse
 
 
+def _num(value) -> str:
+    return f'{value:g}' if isinstance(value, float) else str(value)
+
+
 _JOBS = _ranged(int, 1, 32)
 
 
@@ -325,9 +329,10 @@ def parser() -> argparse.ArgumentParser:
                           ('lift_duration_s', 1.2), ('repetitions', 1), ('rate_hz', 1000.0),
                           ('seed', 0)):
         low, high = SPEC_RANGES[name]
+        unit = {'kg': ' kg', 'm': ' m', 's': ' s', 'hz': ' Hz'}.get(name.rsplit('_', 1)[-1], '')
         p.add_argument('--' + name.replace('_', '-'), default=default,
                        type=_ranged(type(default), low, high),
-                       help=f'{low}-{high} (default {default})')
+                       help=f'{_num(low)}-{_num(high)}{unit} (default {_num(default)})')
     p.set_defaults(func=_synth)
 
     p = command('c3d2bag', 'a motion-capture C3D (markers; plates, insole and angle channels if '

@@ -81,7 +81,8 @@ def _c3d2bag(args) -> int:
     print(f'insole: {report["insole"]}')
     filled = {m: n for m, n in report['gaps_filled'].items() if n}
     if filled:
-        print('gaps filled (frames): ' + ', '.join(f'{m} {n}' for m, n in filled.items()))
+        print('gaps filled (marker frames, channel samples): '
+              + ', '.join(f'{m} {n}' for m, n in filled.items()))
     for w in report['warnings']:
         print(f'note: {w}')
     return 0

@@ -146,11 +146,10 @@ def _min_jerk(u):
 
 def _schedule(spec: LiftSpec):
     """Time [s], flexion progress s in [0, 1] and load-in-hand share h in [0, 1]."""
+    n = int(round(_duration_s(spec) * spec.rate_hz))
     if spec.posture == 'weight_shift':
-        n = int(round(_duration_s(spec) * spec.rate_hz))
         return np.arange(n) / spec.rate_hz, np.zeros(n), np.zeros(n)
     phases = _phases(spec)
-    n = int(round(sum(p[0] for p in phases) * spec.rate_hz))
     t = np.arange(n) / spec.rate_hz
     s = np.zeros(n)
     h = np.zeros(n)
@@ -178,8 +177,6 @@ def _rot(vy, vz, ang):
 
 def simulate(spec: LiftSpec) -> dict:
     """The true motion and every recorded signal of one trial, as arrays over time."""
-    if spec.posture not in POSTURES:
-        raise ValueError(f'unknown posture {spec.posture!r}; known: {", ".join(POSTURES)}')
     rng = np.random.default_rng(spec.seed)
     H, M = spec.height_m, spec.body_mass_kg
     dt = 1.0 / spec.rate_hz

@@ -199,7 +199,7 @@ def _answered(conn, pid: int, budget_s: float) -> bool:
         waited = time.monotonic() - start
         if (spent if spent is not None else waited) >= budget_s or \
                 waited >= WALL_FACTOR * budget_s:
-            return conn.poll()
+            return False  # over budget, whatever may have come in since the last look
         if conn.poll(0.05):
             return True
 

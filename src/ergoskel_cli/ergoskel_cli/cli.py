@@ -11,7 +11,7 @@ from pathlib import Path
 
 from ergoskel_common.outputs import check_new
 from ergoskel_common.params import ParamError
-from ergoskel_common.refusal import QUOTE_CHARS, listing, one_line, quote
+from ergoskel_common.refusal import cut, listing, one_line, quote
 
 from ergoskel_runtime.bagio import BagError
 
@@ -190,9 +190,8 @@ class _Parser(argparse.ArgumentParser):
         head, sep, choices = message.partition(' (choose from ')
         if sep:  # argparse lists every choice: five, and how many more
             message = f'{head} (choose from {listing(choices.rstrip(")").split(", "))})'
-        words = (w if len(w) <= QUOTE_CHARS else w[:QUOTE_CHARS - 3] + '...'
-                 for w in message.split())
-        self.exit(2, one_line(f'{self.prog}: error: {" ".join(words)}') + '\n')
+        words = ' '.join(cut(w) for w in message.split())
+        self.exit(2, one_line(f'{self.prog}: error: {words}') + '\n')
 
 
 def _ranged(kind: type, low=None, high=None, low_open: bool = False):

@@ -22,7 +22,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
-from .refusal import QUOTE_CHARS, quote
+from .refusal import cut, quote
 
 
 class OutputError(ValueError):
@@ -62,9 +62,7 @@ def check_new(path: str | os.PathLike, what: str = 'output', inputs=()) -> Path:
 
 def _short(path) -> str:
     """``path`` with each part of over :data:`QUOTE_CHARS` characters cut, for a refusal."""
-    parts = str(path).split(os.sep)
-    return os.sep.join(p if len(p) <= QUOTE_CHARS else p[:QUOTE_CHARS - 3] + '...'
-                       for p in parts)
+    return os.sep.join(cut(part) for part in str(path).split(os.sep))
 
 
 def _check_new(path: Path, what: str, inputs) -> Path:

@@ -40,7 +40,7 @@ from yaml.resolver import BaseResolver
 from yaml.scanner import Scanner
 
 from .params import ParamError, build, infos, read_text
-from .refusal import QUOTE_CHARS, listing, quote
+from .refusal import cut, listing, quote
 
 PARAMS_KEY = 'ros__parameters'
 _STR_TAG = 'tag:yaml.org,2002:str'
@@ -165,11 +165,8 @@ def ros_type(value: Any) -> str:
 def type_error(name: str, value: Any, expected: str) -> str:
     """rclpy's ``InvalidParameterTypeException`` text, word for word, but for a value of over
     :data:`~ergoskel_common.refusal.QUOTE_CHARS` characters, which is cut."""
-    text = str(value)
-    if len(text) > QUOTE_CHARS:
-        text = text[:QUOTE_CHARS - 3] + '...'
-    return (f"Trying to set parameter '{name}' to '{text}' of type '{ros_type(value)}', "
-            f"expecting type '{expected}': {name}")
+    return (f"Trying to set parameter '{name}' to '{cut(str(value))}' of type "
+            f"'{ros_type(value)}', expecting type '{expected}': {name}")
 
 
 def declared_type_error(info, value: Any) -> str | None:

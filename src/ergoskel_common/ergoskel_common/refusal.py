@@ -18,19 +18,23 @@ LIST_ITEMS = 5
 CUT = ' [...]'
 
 
+def cut(text: str) -> str:
+    """``text`` if it has at most :data:`QUOTE_CHARS` characters, else its start and ``...``."""
+    return text if len(text) <= QUOTE_CHARS else text[:QUOTE_CHARS - 3] + '...'
+
+
 def quote(value: object) -> str:
     """``repr(value)``, of at most :data:`QUOTE_CHARS` characters of it (``...`` marks a cut)."""
     if isinstance(value, str):
         return repr(value[:QUOTE_CHARS - 3]) + '...' if len(value) > QUOTE_CHARS else repr(value)
-    text = repr(value)
-    return text[:QUOTE_CHARS - 3] + '...' if len(text) > QUOTE_CHARS else text
+    return cut(repr(value))
 
 
 def listing(items: Iterable[object], limit: int = LIST_ITEMS) -> str:
     """``'a, b, c, d, e and 7 more'``: the first ``limit`` items, each at most
     :data:`QUOTE_CHARS` characters, and how many are left out."""
     items = [str(i) for i in items]
-    shown = [i if len(i) <= QUOTE_CHARS else i[:QUOTE_CHARS - 3] + '...' for i in items[:limit]]
+    shown = [cut(i) for i in items[:limit]]
     more = len(items) - len(shown)
     return ', '.join(shown) + (f' and {more} more' if more else '') if shown else 'none'
 

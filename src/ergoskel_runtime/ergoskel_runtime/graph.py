@@ -72,8 +72,6 @@ class GraphParams:
         name keep their defaults."""
         if path is None:
             return cls()
-        if str(path).strip() == '':
-            raise ParamError('--params: the parameter file path is empty')
         configs, given = load_nodes(path, NODE_PARAMS)
         return cls(**configs, source=str(path), given=given)
 

@@ -28,7 +28,8 @@ import numpy as np
 
 _FORMATS = {'f8': ('<d', 8, 1234567.891011), 'i4': ('<i', 4, 0x5A3C1234),
             'u4': ('<I', 4, 0x5B3C1235), 'f4': ('<f', 4, 98765.4)}
-_PATH = re.compile(r'^(?P<attrs>[a-z_][a-z0-9_.]*?)(?:\[(?P<index>\d+)(?::(?P<fmt>f8|f4))?\])?$')
+_SEGMENT = re.compile(r'^(?P<name>[a-z_][a-z0-9_]*)(?:\[(?P<index>\d+)(?::(?P<fmt>f8|f4))?\])?$')
+_FLOAT32 = ('float32', 'float')  # a float32 field as rosbags and as rosidl name it
 
 
 class LayoutMismatch(Exception):
@@ -39,36 +40,58 @@ class FieldError(Exception):
     """A message does not have a field asked for, or not of a supported kind."""
 
 
-def _fields(obj) -> tuple[str, ...]:
-    """Field names of a message: a rosbags one (a dataclass) or an rclpy one (rosidl's
-    public ``get_fields_and_field_types``); none for anything else."""
+def _fields(obj) -> dict:
+    """Field names of a message, with their types where known: a rosbags one (a dataclass,
+    types from ``__msgtype__``'s definition) or an rclpy one (rosidl's public
+    ``get_fields_and_field_types``); none for anything else."""
+    if hasattr(obj, 'get_fields_and_field_types'):
+        return obj.get_fields_and_field_types()
     names = getattr(obj, '__dataclass_fields__', None)
-    if names is None and hasattr(obj, 'get_fields_and_field_types'):
-        names = obj.get_fields_and_field_types()
-    return tuple(names or ())
+    return dict.fromkeys(names or ())
 
 
 def _resolve(msg, path: str):
-    """(object holding the leaf, leaf name, index or None, byte-array format or None)."""
-    m = _PATH.match(path)
-    if not m:
+    """(object holding the leaf, leaf name, index or None, byte-array format or None).
+
+    A path is fields joined by dots, each with an optional ``[index]`` into a
+    sequence (``transforms[2].transform.translation.x``); the last may read a number
+    out of a byte array, ``data[16:f8]``.
+    """
+    segments = [_SEGMENT.match(part) for part in path.split('.')]
+    if not all(segments) or any(m['fmt'] for m in segments[:-1]):
         raise FieldError(f'bad field path {path!r}')
-    *parents, leaf = m['attrs'].split('.')
     obj = msg
-    for name in (*parents, leaf):
+    for k, m in enumerate(segments):
+        name, index, fmt = m['name'], m['index'], m['fmt']
         if name not in _fields(obj):
             raise FieldError(f'{path}: {type(obj).__name__} has no field {name}')
         parent, obj = obj, getattr(obj, name)
-    index, fmt = m['index'], m['fmt']
-    if index is not None:
-        end = int(index) + (_FORMATS[fmt][1] if fmt else 1)
-        if not hasattr(obj, '__len__') or len(obj) < end:
-            raise FieldError(f'{path}: {leaf} has {len(obj) if hasattr(obj, "__len__") else "no"}'
-                             f' entries, the field needs {end}')
-    return parent, leaf, index, fmt
+        if index is not None:
+            end = int(index) + (_FORMATS[fmt][1] if fmt else 1)
+            if not hasattr(obj, '__len__') or len(obj) < end:
+                raise FieldError(f'{path}: {name} has '
+                                 f'{len(obj) if hasattr(obj, "__len__") else "no"}'
+                                 f' entries, the field needs {end}')
+            if k < len(segments) - 1:
+                obj = obj[int(index)]
+    return parent, name, index, fmt
 
 
-def _field_format(msg, path: str) -> str:
+def _declared(obj, leaf: str, typestore) -> str | None:
+    """The declared type of field ``leaf`` of a message: rclpy's, or the typestore's."""
+    types = _fields(obj)
+    if types.get(leaf):
+        return types[leaf]
+    msgtype = getattr(obj, '__msgtype__', None)
+    if msgtype is None or typestore is None:
+        return None
+    for name, (_, kind) in typestore.fielddefs[msgtype][1]:
+        if name == leaf and isinstance(kind, tuple) and isinstance(kind[0], str):
+            return kind[0]
+    return None
+
+
+def _field_format(msg, path: str, typestore=None) -> str:
     obj, leaf, index, fmt = _resolve(msg, path)
     if fmt:  # a number inside a byte array (PointCloud2.data)
         return fmt
@@ -76,12 +99,12 @@ def _field_format(msg, path: str) -> str:
     if index is not None:
         value = value[int(index)]
     if isinstance(value, (float, np.floating)):
-        return 'f8'
+        return 'f4' if index is None and _declared(obj, leaf, typestore) in _FLOAT32 else 'f8'
     if leaf == 'nanosec':
         return 'u4'
     if leaf == 'sec':
         return 'i4'
-    raise FieldError(f'{path}: only float64 fields, stamps and byte-array numbers are supported')
+    raise FieldError(f'{path}: only float fields, stamps and byte-array numbers are supported')
 
 
 def get_field(msg, path: str) -> float:
@@ -121,7 +144,7 @@ class FixedLayout:
         self.fields: dict[str, tuple[int, str]] = {}
         mask = np.ones(self.proto.size, dtype=bool)
         for path in paths:
-            fmt = _field_format(prototype, path)
+            fmt = _field_format(prototype, path, typestore)
             pack, size, sentinel = _FORMATS[fmt]
             # A copy of the prototype; its byte arrays are views of this fresh buffer.
             probe = typestore.deserialize_cdr(self.proto.copy(), self.msgtype)

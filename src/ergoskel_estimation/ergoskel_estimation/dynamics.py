@@ -126,6 +126,29 @@ def l5s1_moment_nm(theta, theta_dot, theta_ddot, hd_m, load_kg, hip_acc_z, p: rt
             + moment(m_l, hand_y, sz - g['arm'], say, saz) - g['inertia'] * wd)
 
 
+def posture_m(theta, thigh, hd_m, p: rt.TorqueParams) -> dict:
+    """Where the model puts the hip joint, L5/S1, the shoulder and the hands [m].
+
+    Each a (forward, up) pair from the knee, which the model keeps still with the
+    shank upright (:func:`body_vertical_n`): the hip on the thigh (``thigh``, rad
+    from straight down, knee forward positive), L5/S1 on the tilted pelvis, the
+    shoulder up the trunk from its base at the torso flexion ``theta`` (rad), the
+    hands HD (m) ahead of L5/S1 and an arm's length below the shoulder, as
+    :func:`l5s1_moment_nm` places them. Floats or arrays.
+    """
+    th, be, hd = _values(theta, thigh, hd_m)
+    g = _geometry(p)
+    s, c = _sin_cos(th)
+    sb, cb = _sin_cos(be)
+    thigh_m = p.thigh_length_fraction * p.height_m
+    hy, hz = -thigh_m * sb, thigh_m * cb
+    py, pz = _l5s1(th, 0.0, 0.0, g, p.pelvis_rotation_ratio)[:2]
+    by, bz = (py, pz) if g['base'] else (0.0, 0.0)
+    sy, sz = by + g['rs'] * s, bz + g['rs'] * c
+    return {'hip': (hy, hz), 'l5s1': (hy + py, hz + pz), 'shoulder': (hy + sy, hz + sz),
+            'hand': (hy + py + hd, hz + sz - g['arm'])}
+
+
 def hip_acceleration(theta, theta_dot, theta_ddot, rise_n, load_kg, p: rt.TorqueParams):
     """The hip joint's vertical acceleration a_h [m/s^2] from the sole-force rise 2F - W_0 [N]."""
     th, w, wd, rise, m_l = _values(theta, theta_dot, theta_ddot, rise_n, load_kg)

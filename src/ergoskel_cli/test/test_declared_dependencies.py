@@ -41,7 +41,11 @@ THIRD_PARTY = {
     'tqdm': ('tqdm', 'python3-tqdm'),
     'distributed': ('distributed', None),
     'threadpoolctl': ('threadpoolctl', None),
+    # ROS's own URDF parser, on PyPI too; its key is the ROS package (ros-jazzy-urdfdom-py).
+    'urdf_parser_py': ('urdfdom-py', 'urdfdom_py'),
 }
+# ROS packages whose Python module has another name.
+ROS_MODULES = {'tf2_ros': 'tf2_ros_py'}
 
 
 def _norm(name: str) -> str:
@@ -120,7 +124,7 @@ def test_every_import_is_declared(pkg):
                 needed_xml = key is not None and (_norm(dist) in requires or is_test)
                 if needed_xml and key not in xml_ok:
                     missing.append(f'{where}: package.xml lacks {key}')
-            elif name not in xml_ok:  # an ergoskel or ROS package: package.xml names it
+            elif ROS_MODULES.get(name, name) not in xml_ok:  # ergoskel or ROS: package.xml
                 if is_test and name in PACKAGES and _depends_on(name, pkg):
                     continue  # depends on pkg: declared, a cycle colcon cannot order
                 missing.append(f'{where}: package.xml lacks {name}')

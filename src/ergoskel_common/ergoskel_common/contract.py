@@ -15,6 +15,7 @@ FORCEPLATE_FRAME = 'forceplate'
 INSOLE_FRAME = 'right_insole'
 HIP_FRAME = 'right_hip'
 L5S1_FRAME = 'l5s1'
+WORLD_FRAME = 'world'  # REP 105: the ground, midway between the ankles
 
 # PointCloud2 fields, all FLOAT64, one point per sensor.
 VOLTAGE_POINT_FIELDS = ('x', 'y', 'z', 'voltage')
@@ -51,6 +52,13 @@ MOTOR_ELECTRICAL = '/motor/electrical'
 BCF = '/estimation/bcf'
 BCF_ASSISTED = '/estimation/bcf_assisted'
 LOAD = '/estimation/load'
+
+# What a viewer draws (ergoskel_view): the wearer's URDF (std_msgs/String, latched), its
+# frames (tf2_msgs/TFMessage) and markers (visualization_msgs/MarkerArray).
+ROBOT_DESCRIPTION = '/robot_description'
+TF = '/tf'
+TF_STATIC = '/tf_static'
+VIEW_MARKERS = '/view/markers'
 
 # Ground truth a generated trial carries (not an input of the graph).
 TRUTH_L5S1 = '/truth/l5s1_moment'

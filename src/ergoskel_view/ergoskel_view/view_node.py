@@ -1,0 +1,134 @@
+"""view: the wearer's URDF, its frames and markers, for RViz and Foxglove.
+
+    /exo/joint_states (JointState, held) ───┐   /robot_description (String, latched)
+    /estimation/hd, /insole/right/cop,      ├─> /tf_static (TFMessage, latched)
+    /estimation/load, /estimation/          │   /tf (TFMessage: the moving frames)
+      required_torque, /control/            │   /view/markers (MarkerArray)
+      spring_torque, /motor/joint_state  ───┘
+    /diagnostics (the supervisor's level)
+
+One drawing per ``publish_period_s`` of sample time (the first sample of each),
+from the same numbers as the replay's bag (ergoskel_runtime.view). The wearer
+(mass, stature, segment fractions) is the required_torque node's: the launch
+file hands this node that block of the parameter file.
+"""
+
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import Point, PointStamped, TransformStamped, Vector3Stamped, \
+    WrenchStamped
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from tf2_ros import StaticTransformBroadcaster, TransformBroadcaster
+from visualization_msgs.msg import Marker, MarkerArray
+
+from ergoskel_common import contract as C
+from ergoskel_common.ros_io import header, joint_values, stamp_ns, subscribe
+from ergoskel_common.ros_params import StageParameters
+from ergoskel_common.ros_spin import spin
+from ergoskel_common.sync import Joiner
+from ergoskel_estimation.required_torque import TorqueParams
+
+from .markers import MARKERS, NAMESPACE, ViewParams, marker_values
+from .skeleton import MOVING, Skeleton, moving_transforms
+from .urdf import robot_description
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)  # as robot_state_publisher
+DRAWING_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+EXACT = ('hd', 'cop', 'load', 'required', 'spring', 'motor')
+
+
+class ViewNode(Node):
+
+    def __init__(self):
+        super().__init__('view')
+        self.wearer = StageParameters(self, TorqueParams, on_change=self.on_wearer)
+        self.params = StageParameters(self, ViewParams)
+        self.joiner = Joiner(exact=EXACT, hold=('angles',))
+        self.level = 0           # the supervisor's last diagnostic level
+        self.last_period = None  # the sample-time period last drawn
+        self.description_pub = self.create_publisher(String, C.ROBOT_DESCRIPTION, LATCHED)
+        self.static_tf = StaticTransformBroadcaster(self)
+        self.tf = TransformBroadcaster(self)
+        self.markers_pub = self.create_publisher(MarkerArray, C.VIEW_MARKERS, DRAWING_QOS)
+        self.on_wearer(self.wearer.config)
+        def take(key, value_of):
+            return lambda msgs: [self.draw(self.joiner.add(key, stamp_ns(m), value_of(m)))
+                                 for m in msgs]
+        subscribe(self, PointStamped, C.HD, take('hd', lambda m: m.point.y))
+        subscribe(self, PointStamped, C.INSOLE_COP, take('cop', lambda m: m.point.x))
+        subscribe(self, Vector3Stamped, C.LOAD, take('load', lambda m: m.vector.x))
+        subscribe(self, WrenchStamped, C.REQUIRED_TORQUE,
+                  take('required', lambda m: m.wrench.torque.x))
+        subscribe(self, WrenchStamped, C.SPRING_TORQUE,
+                  take('spring', lambda m: m.wrench.torque.x))
+        subscribe(self, JointState, C.MOTOR_JOINT, take('motor', lambda m: m.effort[0]))
+        subscribe(self, JointState, C.JOINT_STATES,
+                  take('angles', lambda m: joint_values(m, C.DEVICE_JOINTS)[0]))
+        self.create_subscription(DiagnosticArray, C.DIAGNOSTICS, self.on_diagnostics,
+                                 DRAWING_QOS)
+
+    def on_wearer(self, wearer: TorqueParams) -> None:
+        """A new wearer: a new URDF and new fixed frames, published latched."""
+        self.skeleton = Skeleton.of(wearer)
+        self.description_pub.publish(String(data=robot_description(self.skeleton)))
+        stamp = self.get_clock().now().to_msg()
+        fixed = []
+        for parent, child, xyz, q in self.skeleton.static_transforms():
+            t = TransformStamped(child_frame_id=child)
+            t.header.stamp, t.header.frame_id = stamp, parent
+            tr = t.transform
+            tr.translation.x, tr.translation.y, tr.translation.z = xyz
+            tr.rotation.x, tr.rotation.y, tr.rotation.z, tr.rotation.w = q
+            fixed.append(t)
+        self.static_tf.sendTransform(fixed)
+
+    def on_diagnostics(self, msg: DiagnosticArray) -> None:
+        for status in msg.status:
+            if status.name == C.SAFETY_STATUS_NAME:
+                self.level = int.from_bytes(status.level, 'little') \
+                    if isinstance(status.level, bytes) else int(status.level)
+
+    def draw(self, samples) -> None:
+        period_ns = int(round(self.params.config.publish_period_s * 1e9))
+        for t, s in samples:
+            if self.last_period is not None and t // period_ns <= self.last_period:
+                continue
+            self.last_period = t // period_ns
+            hip, torso = s['angles']
+            moving = moving_transforms(torso, hip, s['hd'], self.skeleton)
+            transforms = []
+            for parent, child in MOVING:
+                (x, y, z), (qx, qy, qz, qw) = moving[child]
+                tf = TransformStamped(header=header(t, parent), child_frame_id=child)
+                tf.transform.translation.x, tf.transform.translation.y = float(x), float(y)
+                tf.transform.translation.z = float(z)
+                r = tf.transform.rotation
+                r.x, r.y, r.z, r.w = float(qx), float(qy), float(qz), float(qw)
+                transforms.append(tf)
+            self.tf.sendTransform(transforms)
+            self.markers_pub.publish(self.markers(t, torso, hip, s))
+
+    def markers(self, t: int, torso: float, hip: float, s: dict) -> MarkerArray:
+        values = marker_values(self.skeleton, self.params.config, torso_rad=torso, hip_rad=hip,
+                               hd_m=s['hd'], cop_m=s['cop'], load_kg=s['load'],
+                               required_nm=s['required'], spring_nm=s['spring'],
+                               motor_nm=s['motor'], level=self.level)
+        out = MarkerArray()
+        for k, spec in enumerate(MARKERS):
+            v = values[spec.name]
+            m = Marker(header=header(t, spec.frame), ns=NAMESPACE, id=k, type=spec.kind,
+                       action=Marker.ADD)
+            m.pose.orientation.w = 1.0
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = map(float, v['position'])
+            m.scale.x, m.scale.y, m.scale.z = map(float, v['scale'])
+            m.color.r, m.color.g, m.color.b, m.color.a = map(float, v['rgba'])
+            m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in v['points']]
+            out.markers.append(m)
+        return out
+
+
+def main(args=None):
+    spin(ViewNode, args=args)

@@ -12,6 +12,7 @@
   <exec_depend>ergoskel_estimation</exec_depend>
   <exec_depend>ergoskel_control</exec_depend>
   <exec_depend>ergoskel_motor_sim</exec_depend>
+  <exec_depend>ergoskel_view</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -201,3 +201,12 @@ motor:
     accel_filter_tau_s: 0.01
     # simulation step (zero-order hold) [s, range [1e-05, 0.1], read-only]
     sample_period_s: 0.001
+
+view:
+  ros__parameters:
+    # one view (/tf, /view/markers) per this much of sample time: the first sample of each period; a viewer draws at 30-60 Hz, so 50 Hz costs a 1 kHz graph little [s, range [0.001, 1]]
+    publish_period_s: 0.02
+    # length of the torque arrows at the hip per N.m [m/(N.m), range [0.0001, 0.1]]
+    torque_arrow_m_per_nm: 0.005
+    # density of the box drawn for the load: its side is (mass / density)^(1/3) [kg/m^3, range [10, 20000]]
+    load_density_kg_m3: 250.0

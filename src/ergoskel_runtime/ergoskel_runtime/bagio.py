@@ -99,9 +99,8 @@ def _metadata(bag: Path) -> dict:
     return {'files': files, 'counts': counts, 'total': total}
 
 
-def stamps_ns(cols: dict) -> np.ndarray:
-    return cols['header.stamp.sec'].astype(np.int64) * 1_000_000_000 + cols[
-        'header.stamp.nanosec'].astype(np.int64)
+def stamps_ns(cols: dict, fields: tuple[str, str] = STAMP_FIELDS) -> np.ndarray:
+    return cols[fields[0]].astype(np.int64) * 1_000_000_000 + cols[fields[1]].astype(np.int64)
 
 
 def _decode_each(msgtype: str, raws: Sequence[bytes], paths: Sequence[str]) -> dict:
@@ -111,7 +110,7 @@ def _decode_each(msgtype: str, raws: Sequence[bytes], paths: Sequence[str]) -> d
 
 
 def _decode(topic: Topic, rows: np.ndarray | None, raws: list | None) -> dict:
-    paths = (*STAMP_FIELDS, *topic.fields.values())
+    paths = (*topic.stamps[0], *topic.fields.values())
     first = bytes(rows[0]) if rows is not None else raws[0]
     layout = FixedLayout.from_raw(TYPESTORE, topic.msgtype, first, paths)
     try:
@@ -191,7 +190,7 @@ def read_topics(path: str | Path, topics: Sequence[Topic], progress: Progress | 
         if len(parts) > 1:  # a split bag: in log-time order across its files, as within one
             order = np.argsort(np.concatenate([ch.log_time_ns for ch in parts]), kind='stable')
             cols = {p: v[order] for p, v in cols.items()}
-        signals = {'stamp_ns': stamps_ns(cols)}
+        signals = {'stamp_ns': stamps_ns(cols, topic.stamps[0])}
         signals.update({sig: cols[p] for sig, p in topic.fields.items()})
         out[name] = signals
     for notice in notices:
@@ -271,10 +270,13 @@ def plan_bag(path: Path, stamps: np.ndarray,
     tick = np.arange(n, dtype=np.int64)
     channels = []
     for k, (topic, signals, mask) in enumerate(streams):
-        layout = FixedLayout(TYPESTORE, topic.prototype(), (*STAMP_FIELDS,
+        stamp_paths = [path for pair in topic.stamps for path in pair]
+        layout = FixedLayout(TYPESTORE, topic.prototype(), (*stamp_paths,
                                                             *topic.fields.values()))
         keep = slice(None) if mask is None else np.asarray(mask, bool)
-        cols = {'header.stamp.sec': sec[keep], 'header.stamp.nanosec': nsec[keep]}
+        cols = {}
+        for sec_path, nsec_path in topic.stamps:
+            cols.update({sec_path: sec[keep], nsec_path: nsec[keep]})
         cols.update({topic.fields[s]: np.asarray(v, dtype=float)[keep]
                      for s, v in signals.items()})
         channels.append(_channel(topic.name, topic.msgtype, stamps[keep],

@@ -41,6 +41,7 @@ from ergoskel_control.safety import Fault, FrozenRun, SafetyParams, Supervisor, 
 from ergoskel_estimation import bcf, dynamics, hd, required_torque as rt
 from ergoskel_motor_sim.dc_motor import DcMotor, MotorParams
 from ergoskel_sensing import cop, insole
+from ergoskel_view.markers import ViewParams
 
 from . import topics as T
 from .align import held, held_index, in_stamp_order
@@ -48,7 +49,7 @@ from .align import held, held_index, in_stamp_order
 # ROS node name -> the parameter class of its stage.
 NODE_PARAMS = {'insole': insole.InsoleParams, 'cop': cop.CopParams, 'hd': hd.HdParams,
                'required_torque': rt.TorqueParams, 'pid': PidParams, 'safety': SafetyParams,
-               'motor': MotorParams}
+               'motor': MotorParams, 'view': ViewParams}
 MEMORYLESS = ('insole', 'cop', 'hd', 'required_torque')
 
 
@@ -61,6 +62,7 @@ class GraphParams:
     pid: PidParams = PidParams()
     safety: SafetyParams = SafetyParams()
     motor: MotorParams = MotorParams()
+    view: ViewParams = ViewParams()
     # The parameter file these came from and the ``node.name``s it sets, so that a run that
     # must replace one of them can say so; not compared: equal values make equal runs.
     source: str | None = dataclasses.field(default=None, compare=False)

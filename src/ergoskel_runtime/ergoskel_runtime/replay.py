@@ -22,6 +22,7 @@ from .bagio import (YAML_LOADER, BagError, BagPlan, Progress, finish_bag, plan_b
 from .graph import GraphParams, output_streams, run
 from .mcapfile import BuiltChunk, build_chunk
 from .report import FIGURES, diagnostics, png_bytes, strict_numbers, summarize
+from .view import view_streams
 
 
 def check_inputs(bag: Path, inputs: dict) -> float:
@@ -46,7 +47,7 @@ def check_inputs(bag: Path, inputs: dict) -> float:
 
 
 def replay(bag: str | Path, out: str | Path, params: GraphParams | None = None,
-           progress: Progress | None = None, faults=()) -> dict:
+           progress: Progress | None = None, faults=(), with_view: bool = True) -> dict:
     """Run the graph over ``bag`` and write the output bag, summary and figures to ``out``.
 
     ``faults`` (:class:`ergoskel_runtime.faults.FaultSpec`) are injected into
@@ -55,7 +56,7 @@ def replay(bag: str | Path, out: str | Path, params: GraphParams | None = None,
     Raises :class:`BagError` (or ``ParamError``) with the file and the
     problem; ``out`` is then left as it was.
     """
-    return replay_signals(bag, out, params, progress, faults)[0]
+    return replay_signals(bag, out, params, progress, faults, with_view=with_view)[0]
 
 
 def at_bag_rate(params: GraphParams, bag: Path, dt_s: float) -> GraphParams:
@@ -110,6 +111,7 @@ class _ChunkSpace:
         chunk itself, to be pickled, once the space is full."""
         pieces = (chunk.record, *(rec for _, rec in chunk.indexes))
         if self.used + sum(map(len, pieces)) > len(self.mem):
+            self.used = len(self.mem)  # full: the rest go through the pipe, in order
             return chunk
         places = []
         for piece in pieces:
@@ -230,6 +232,16 @@ class _Outputs:
         return chunks, pngs
 
 
+def bag_contents(sig: dict, params: GraphParams, with_view: bool = True) -> tuple[list, list]:
+    """(streams, extras) of the output bag (:func:`.bagio.plan_bag`): the graph's outputs,
+    /diagnostics, and (``with_view``) what a viewer draws."""
+    streams, extras = output_streams(sig, params), diagnostics(sig)
+    if with_view:
+        view, once = view_streams(sig, params)
+        streams, extras = streams + view, extras + once
+    return streams, extras
+
+
 def input_gaps(inputs: dict, dt_s: float) -> list[dict]:
     """Where an input topic misses samples: stamps more than 1.5 sample periods apart.
 
@@ -249,9 +261,10 @@ def input_gaps(inputs: dict, dt_s: float) -> list[dict]:
 
 
 def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None = None,
-                   progress: Progress | None = None, faults=(), with_figures: bool = True
-                   ) -> tuple[dict, dict, dict]:
-    """:func:`replay`, returning the summary, every signal, and the bag's clean inputs."""
+                   progress: Progress | None = None, faults=(), with_figures: bool = True,
+                   with_view: bool = True) -> tuple[dict, dict, dict]:
+    """:func:`replay`, returning the summary, every signal, and the bag's clean inputs;
+    ``with_view=False`` leaves out what a viewer draws (the URDF, /tf, the markers)."""
     from .faults import inject
 
     bag, out = Path(bag), check_new(out, 'output folder')  # before any work
@@ -269,8 +282,8 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         summary['faults_injected'] = [f.text for f in faults]
         summary['input_provenance'] = input_provenance(bag)
         with atomic_dir(out) as tmp:
-            bag_plan = plan_bag(tmp / 'bag', sig['stamp_ns'], output_streams(sig, params),
-                                diagnostics(sig))
+            bag_plan = plan_bag(tmp / 'bag', sig['stamp_ns'], *bag_contents(sig, params,
+                                                                            with_view))
             chunks, pngs = _Outputs(stack, sig, bag_plan, with_figures).make(progress)
             summary['messages_written'] = finish_bag(bag_plan, chunks)
             for name, png in pngs.items():

@@ -19,6 +19,8 @@ import dataclasses
 
 import numpy as np
 from ergoskel_common import contract as C
+from ergoskel_view.markers import MARKERS as MARKER_SPECS, NAMESPACE
+from ergoskel_view.skeleton import MOVING
 from rosbags.typesys import Stores, get_typestore
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -47,6 +49,12 @@ class Topic:
     def prototype(self):
         """A message of this topic with every signal zero (the layout to encode into)."""
         return _PROTOTYPES[self.msgtype](self)
+
+    @property
+    def stamps(self) -> tuple[tuple[str, str], ...]:
+        """(sec, nanosec) field paths of each stamp a message carries, all the sample's;
+        the first is the one read back."""
+        return (STAMP_FIELDS,)
 
 
 
@@ -86,8 +94,46 @@ def _cloud(topic):
                             step * SENSOR_COUNT, np.zeros(step * SENSOR_COUNT, np.uint8), True)
 
 
+def transform(parent: str, child: str, xyz=(0.0, 0.0, 0.0), q=(0.0, 0.0, 0.0, 1.0),
+              stamp_ns: int = 0):
+    """A geometry_msgs/TransformStamped: ``child`` in ``parent``, m and a quaternion."""
+    header = _T['std_msgs/msg/Header'](_T['builtin_interfaces/msg/Time'](
+        *divmod(int(stamp_ns), 1_000_000_000)), parent)
+    return _T['geometry_msgs/msg/TransformStamped'](header, child, _T[
+        'geometry_msgs/msg/Transform'](_T['geometry_msgs/msg/Vector3'](*map(float, xyz)),
+                                       _T['geometry_msgs/msg/Quaternion'](*map(float, q))))
+
+
+def _tf(topic):
+    return _T[TF_MESSAGE]([transform(parent, child) for parent, child in topic.frames])
+
+
+def _marker(spec, k: int):
+    g = _T['geometry_msgs/msg/Point']
+    return _T['visualization_msgs/msg/Marker'](
+        header=_header(spec.frame), ns=NAMESPACE, id=k, type=spec.kind, action=0,
+        pose=_T['geometry_msgs/msg/Pose'](g(0.0, 0.0, 0.0),
+                                          _T['geometry_msgs/msg/Quaternion'](0.0, 0.0, 0.0, 1.0)),
+        scale=_T['geometry_msgs/msg/Vector3'](0.0, 0.0, 0.0),
+        color=_T['std_msgs/msg/ColorRGBA'](*spec.rgb, 1.0),
+        lifetime=_T['builtin_interfaces/msg/Duration'](0, 0), frame_locked=False,
+        points=[g(0.0, 0.0, 0.0) for _ in range(spec.points)], colors=[], texture_resource='',
+        texture=_T['sensor_msgs/msg/CompressedImage'](_header(''), '', np.zeros(0, np.uint8)),
+        uv_coordinates=[], text='', mesh_resource='',
+        mesh_file=_T['visualization_msgs/msg/MeshFile']('', np.zeros(0, np.uint8)),
+        mesh_use_embedded_materials=False)
+
+
+def _markers(topic):
+    return _T[MARKER_ARRAY]([_marker(spec, k) for k, spec in enumerate(topic.specs)])
+
+
+TF_MESSAGE = 'tf2_msgs/msg/TFMessage'
+MARKER_ARRAY = 'visualization_msgs/msg/MarkerArray'
+STRING = 'std_msgs/msg/String'
 _PROTOTYPES = {POINT_STAMPED: _point, VECTOR3_STAMPED: _vector, WRENCH_STAMPED: _wrench,
-               JOINT_STATE: _joint_state, POINT_CLOUD2: _cloud}
+               JOINT_STATE: _joint_state, POINT_CLOUD2: _cloud, TF_MESSAGE: _tf,
+               MARKER_ARRAY: _markers}
 
 STAMP_FIELDS = ('header.stamp.sec', 'header.stamp.nanosec')
 
@@ -101,6 +147,51 @@ class JointTopic(Topic):
 @dataclasses.dataclass(frozen=True)
 class CloudTopic(Topic):
     point_fields: tuple = ()
+
+
+@dataclasses.dataclass(frozen=True)
+class TfTopic(Topic):
+    """TFMessage of fixed (parent, child) ``frames``; signals ``<child>.x`` .. ``<child>.qw``."""
+
+    frames: tuple = ()
+
+    @property
+    def stamps(self):
+        return tuple((f'transforms[{i}].header.stamp.sec', f'transforms[{i}].header.stamp.nanosec')
+                     for i in range(len(self.frames)))
+
+
+@dataclasses.dataclass(frozen=True)
+class MarkerTopic(Topic):
+    """MarkerArray of fixed markers (``specs``, ergoskel_view.markers.MarkerSpec)."""
+
+    specs: tuple = ()
+
+    @property
+    def stamps(self):
+        return tuple((f'markers[{i}].header.stamp.sec', f'markers[{i}].header.stamp.nanosec')
+                     for i in range(len(self.specs)))
+
+
+_TRANSFORM = {'x': 'translation.x', 'y': 'translation.y', 'z': 'translation.z',
+              'qx': 'rotation.x', 'qy': 'rotation.y', 'qz': 'rotation.z', 'qw': 'rotation.w'}
+
+
+def _tf_fields(frames) -> dict:
+    return {f'{child}.{k}': f'transforms[{i}].transform.{v}'
+            for i, (_, child) in enumerate(frames) for k, v in _TRANSFORM.items()}
+
+
+def _marker_fields(specs) -> dict:
+    out = {}
+    for i, spec in enumerate(specs):
+        m = f'markers[{i}]'
+        out.update({f'{spec.name}.{a}': f'{m}.pose.position.{a}' for a in 'xyz'})
+        out.update({f'{spec.name}.s{a}': f'{m}.scale.{a}' for a in 'xyz'})
+        out.update({f'{spec.name}.{c}': f'{m}.color.{c}' for c in 'rgba'})
+        out.update({f'{spec.name}.p{j}{a}': f'{m}.points[{j}].{a}'
+                    for j in range(spec.points) for a in 'xyz'})
+    return out
 
 
 def _cloud_fields(names: tuple, per_point: tuple) -> dict:
@@ -207,6 +298,17 @@ LOAD = Topic(C.LOAD, VECTOR3_STAMPED, C.L5S1_FRAME,
              {'load_kg': 'vector.x', 'load_state': 'vector.y', 'load_acc_z': 'vector.z'},
              'load in the hands from the insole: vector.x = mass kg, vector.y = state '
              '(0 no load, 1 lifting, 2 holding), vector.z = its vertical acceleration m/s^2')
+
+# --- what a viewer draws (ergoskel_view) -------------------------------------------------
+
+TF = TfTopic(C.TF, TF_MESSAGE, '', _tf_fields(MOVING), 'the moving frames of the wearer: '
+             'translation m, rotation quaternion (docs/view.md)', frames=MOVING)
+VIEW_MARKERS = MarkerTopic(C.VIEW_MARKERS, MARKER_ARRAY, '', _marker_fields(MARKER_SPECS),
+                           'COP, HD, the load, the hip torques and the supervisor, drawn',
+                           specs=MARKER_SPECS)
+VIEW_TOPICS = (TF, VIEW_MARKERS)
+TF_STATIC_TOPIC = C.TF_STATIC          # once: tf2_msgs/msg/TFMessage of the fixed frames
+ROBOT_DESCRIPTION_TOPIC = C.ROBOT_DESCRIPTION  # once: std_msgs/msg/String, the URDF
 
 OUTPUT_TOPICS = (INSOLE_FORCES, INSOLE_COP, INSOLE_LOAD, HD, REQUIRED_TORQUE, SPRING_TORQUE,
                  TORQUE_COMMAND, CURRENT_COMMAND, SAFETY_COMMAND, MOTOR_JOINT, MOTOR_ELECTRICAL,

@@ -56,3 +56,25 @@ def test_middleware_word_padding_is_accepted():
     assert layout.decode([padded, padded])['header.stamp.sec'].tolist() == [0, 0]
     with pytest.raises(LayoutMismatch):
         layout.decode([raw + b'\x01'])
+
+
+def test_paths_into_sequences_of_messages_and_float32_fields():
+    """A TFMessage's transforms and a MarkerArray's colours (float32) are fields too."""
+    msg = T.TF.prototype()
+    paths = [p for pair in T.TF.stamps for p in pair] + list(T.TF.fields.values())
+    layout = FixedLayout(T.TYPESTORE, msg, paths)
+    n = 3
+    cols = {p: np.arange(n, dtype=float) + k for k, p in enumerate(T.TF.fields.values())}
+    rows = layout.encode(cols)
+    back = T.TYPESTORE.deserialize_cdr(rows[2].tobytes(), T.TF_MESSAGE)
+    third = back.transforms[3].transform  # the fourth frame, its 7 numbers after 3 x 7
+    assert third.translation.x == 2 + 21 and third.rotation.w == 2 + 27
+    assert back.transforms[3].child_frame_id == T.TF.frames[3][1]
+
+    marker_paths = [T.VIEW_MARKERS.fields['supervisor.r'], T.VIEW_MARKERS.fields['hd.p2z']]
+    m = FixedLayout(T.TYPESTORE, T.VIEW_MARKERS.prototype(), marker_paths)
+    assert [fmt for _, fmt in m.fields.values()] == ['f4', 'f8']
+    rows = m.encode({marker_paths[0]: np.array([0.25]), marker_paths[1]: np.array([-0.5])})
+    back = T.TYPESTORE.deserialize_cdr(rows[0].tobytes(), T.MARKER_ARRAY)
+    assert back.markers[-1].color.r == 0.25 and back.markers[1].points[2].z == -0.5
+    assert m.decode(rows)[marker_paths[0]].tolist() == [0.25]

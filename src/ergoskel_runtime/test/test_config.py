@@ -54,7 +54,11 @@ def test_launch_records_and_qos_cover_every_output_topic():
     tree = ast.parse((bringup / 'launch' / 'ergoskel.launch.py').read_text())
     outputs = next(ast.literal_eval(n.value) for n in ast.walk(tree) if isinstance(n, ast.Assign)
                    and getattr(n.targets[0], 'id', '') == 'OUTPUTS')
-    names = {t.name for t in T.OUTPUT_TOPICS}
-    assert set(outputs) == names | {T.DIAGNOSTICS_TOPIC}
+    names = {t.name for t in T.OUTPUT_TOPICS + T.VIEW_TOPICS}
+    once = {T.TF_STATIC_TOPIC, T.ROBOT_DESCRIPTION_TOPIC}
+    assert set(outputs) == names | once | {T.DIAGNOSTICS_TOPIC}
     qos = yaml.safe_load((bringup / 'config' / 'record_qos.yaml').read_text())
-    assert set(qos) == names
+    assert set(qos) == names | once
+    # The latched topics are recorded with their history, or a recorder started after
+    # them would miss them.
+    assert all(qos[t]['durability'] == 'transient_local' for t in once)

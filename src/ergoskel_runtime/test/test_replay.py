@@ -17,7 +17,7 @@ from ergoskel_runtime import replay as replay_module
 from ergoskel_runtime import report
 from ergoskel_runtime import topics as T
 from ergoskel_runtime.bagio import read_topics, write_bag
-from ergoskel_runtime.graph import output_streams
+from ergoskel_runtime.graph import GraphParams
 from ergoskel_trials.synth import LiftSpec, simulate
 
 
@@ -35,9 +35,14 @@ def test_one_output_message_per_input_sample(out, stoop_bag):
     with Reader(out_dir / 'bag') as r:
         counts = {c.topic: c.msgcount for c in r.connections}
         types = {c.topic: c.msgtype for c in r.connections}
-    assert counts == {t.name: n_in for t in T.OUTPUT_TOPICS}
-    assert types == {t.name: t.msgtype for t in T.OUTPUT_TOPICS}
-    assert summary['samples'] == n_in and summary['messages_written'] == n_in * len(counts)
+    views = int(np.ceil(n_in * 0.001 / GraphParams().view.publish_period_s))  # 1 kHz bag
+    assert counts == {**{t.name: n_in for t in T.OUTPUT_TOPICS},
+                      **{t.name: views for t in T.VIEW_TOPICS},
+                      T.TF_STATIC_TOPIC: 1, T.ROBOT_DESCRIPTION_TOPIC: 1}
+    assert types == {**{t.name: t.msgtype for t in T.OUTPUT_TOPICS + T.VIEW_TOPICS},
+                     T.TF_STATIC_TOPIC: T.TF_MESSAGE, T.ROBOT_DESCRIPTION_TOPIC: T.STRING}
+    assert summary['samples'] == n_in
+    assert summary['messages_written'] == sum(counts.values())
 
 
 def test_output_opens_in_an_independent_mcap_reader(out):
@@ -46,7 +51,9 @@ def test_output_opens_in_an_independent_mcap_reader(out):
     with open(mcap_file, 'rb') as f:
         s = make_reader(f).get_summary()
     assert s.statistics.message_count == summary['messages_written']
-    assert {c.topic for c in s.channels.values()} == {t.name for t in T.OUTPUT_TOPICS}
+    assert {c.topic for c in s.channels.values()} == {t.name for t in T.OUTPUT_TOPICS
+                                                      + T.VIEW_TOPICS} | {
+        T.TF_STATIC_TOPIC, T.ROBOT_DESCRIPTION_TOPIC}
     assert {sc.encoding for sc in s.schemas.values()} == {'ros2msg'}
 
 
@@ -186,7 +193,7 @@ def _one_process_bag(sig, path):
     """The replay's bag as write_bag writes it, every chunk built in this process."""
     params = replay_module.at_bag_rate(replay_module.GraphParams(), path,
                                        float(np.median(np.diff(sig['stamp_ns']))) * 1e-9)
-    write_bag(path, sig['stamp_ns'], output_streams(sig, params), report.diagnostics(sig))
+    write_bag(path, sig['stamp_ns'], *replay_module.bag_contents(sig, params))
     return (path / f'{path.name}.mcap').read_bytes()
 
 

@@ -11,6 +11,7 @@
   <exec_depend>ergoskel_estimation</exec_depend>
   <exec_depend>ergoskel_control</exec_depend>
   <exec_depend>ergoskel_motor_sim</exec_depend>
+  <exec_depend>ergoskel_view</exec_depend>
   <exec_depend>ergoskel_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>launch</exec_depend>
@@ -28,6 +29,8 @@
   <test_depend>diagnostic_msgs</test_depend>
   <test_depend>std_msgs</test_depend>
   <test_depend>std_srvs</test_depend>
+  <test_depend>tf2_ros_py</test_depend>
+  <test_depend>python3-scipy</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -16,7 +16,7 @@ setup(
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],
     install_requires=['setuptools'],
-    extras_require={'test': ['pytest', 'numpy', 'PyYAML']},
+    extras_require={'test': ['pytest', 'numpy', 'PyYAML', 'scipy']},
     zip_safe=True,
     maintainer='ergoskel developers',
     maintainer_email='dev@ergoskel.org',

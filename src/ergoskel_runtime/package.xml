@@ -24,6 +24,8 @@
 
   <!-- mcap (the tests' independent bag reader) has no rosdep key: pip install mcap -->
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-scipy</test_depend>
+  <test_depend>urdfdom_py</test_depend>
   <!-- The tests also import ergoskel_trials, ergoskel_safety_proof and ergoskel_cli, which
        depend on this package: declared, they make a cycle colcon cannot order, and
        `colcon build` stops. `colcon test` runs with the built workspace sourced. -->

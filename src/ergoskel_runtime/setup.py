@@ -13,7 +13,8 @@ setup(
     ],
     install_requires=['setuptools', 'numpy', 'matplotlib', 'PyYAML', 'rosbags', 'zstandard',
                       'lz4', 'tqdm', 'distributed', 'threadpoolctl'],
-    extras_require={'test': ['pytest', 'mcap']},  # mcap: an independent reader
+    # mcap: an independent reader; scipy and urdfdom-py check the view's frames and URDF
+    extras_require={'test': ['pytest', 'mcap', 'scipy', 'urdfdom-py']},
     zip_safe=True,
     maintainer='ergoskel developers',
     maintainer_email='dev@ergoskel.org',

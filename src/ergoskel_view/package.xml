@@ -21,6 +21,7 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>urdfdom_py</test_depend>
+  <test_depend>tf2_msgs</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -70,3 +70,24 @@
   depth: 1000
   reliability: reliable
   durability: volatile
+/tf:
+  history: keep_last
+  depth: 1000
+  reliability: reliable
+  durability: volatile
+/view/markers:
+  history: keep_last
+  depth: 1000
+  reliability: reliable
+  durability: volatile
+# Latched, as robot_state_publisher offers them: the recorder must ask for the history.
+/tf_static:
+  history: keep_last
+  depth: 1
+  reliability: reliable
+  durability: transient_local
+/robot_description:
+  history: keep_last
+  depth: 1
+  reliability: reliable
+  durability: transient_local

@@ -1,8 +1,8 @@
 """graph, loop, estimation: stages of the ergoskel graph sharing a process.
 
-    ros2 run ergoskel_bringup graph --ros-args --params-file ergoskel.yaml       # all seven
+    ros2 run ergoskel_bringup graph --ros-args --params-file ergoskel.yaml       # all eight
     ros2 run ergoskel_bringup loop --ros-args --params-file ergoskel.yaml        # supervisor, PID, motor
-    ros2 run ergoskel_bringup estimation --ros-args --params-file ergoskel.yaml  # insole to torque
+    ros2 run ergoskel_bringup estimation --ros-args --params-file ergoskel.yaml  # insole to torque, view
 
 Each stage is still its own node, with the names, parameters, topics and QoS
 that ``ros2 run`` gives it alone; only the process is shared, and the streams
@@ -23,8 +23,10 @@ from ergoskel_estimation.required_torque_node import RequiredTorqueNode
 from ergoskel_motor_sim.motor_node import MotorNode
 from ergoskel_sensing.cop_node import CopNode
 from ergoskel_sensing.insole_node import InsoleNode
+from ergoskel_view.view_node import ViewNode
 
-ESTIMATION = (InsoleNode, CopNode, HdNode, RequiredTorqueNode)
+# The view draws what estimation computes; it stays out of the loop's process.
+ESTIMATION = (InsoleNode, CopNode, HdNode, RequiredTorqueNode, ViewNode)
 LOOP = (PidNode, SafetyNode, MotorNode)
 STAGES = ESTIMATION + LOOP
 

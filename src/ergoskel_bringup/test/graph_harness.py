@@ -22,7 +22,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter_client import AsyncParameterClient
 
-from ergoskel_common.ros_io import STREAM_QOS, stamp_ns
+from ergoskel_common.ros_io import STREAM_QOS
 from ergoskel_runtime import topics as T
 from ergoskel_runtime.codec import get_field
 
@@ -95,8 +95,10 @@ class Collector:
                                           lambda m, t=t: self._keep(t, m), STREAM_QOS)
 
     def _keep(self, topic, msg):
+        sec, nanosec = (get_field(msg, path) for path in topic.stamps[0])
         self.rows[topic.name].append(
-            (stamp_ns(msg), {s: get_field(msg, p) for s, p in topic.fields.items()}))
+            (sec * 1_000_000_000 + nanosec,
+             {s: get_field(msg, p) for s, p in topic.fields.items()}))
 
     def spin_until(self, done, timeout_s: float) -> bool:
         end = time.monotonic() + timeout_s

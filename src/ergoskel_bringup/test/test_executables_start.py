@@ -1,5 +1,5 @@
 """Every executable of the stack starts with `ros2 run`, brings up its nodes, and stops cleanly
-on Ctrl-C: the seven stage nodes alone, and the processes of each launch layout."""
+on Ctrl-C: the eight nodes alone, and the processes of each launch layout."""
 
 import os
 import signal
@@ -15,7 +15,7 @@ from graph_harness import params_file_for_tests  # noqa: E402
 
 STAGES = {'insole': 'ergoskel_sensing', 'cop': 'ergoskel_sensing', 'hd': 'ergoskel_estimation',
           'required_torque': 'ergoskel_estimation', 'pid': 'ergoskel_control',
-          'safety': 'ergoskel_control', 'motor': 'ergoskel_motor_sim'}
+          'safety': 'ergoskel_control', 'motor': 'ergoskel_motor_sim', 'view': 'ergoskel_view'}
 # (package, executable) started together -> the nodes they bring up between them
 ROUNDS = (
     (tuple((pkg, node) for node, pkg in STAGES.items()), set(STAGES)),
@@ -35,7 +35,7 @@ def observer():
 
 
 @pytest.mark.parametrize('executables, nodes', ROUNDS,
-                         ids=['seven nodes', 'graph', 'estimation + loop'])
+                         ids=['eight nodes', 'graph', 'estimation + loop'])
 def test_executables_start_and_stop_cleanly(observer, executables, nodes):
     def up():
         return nodes & set(observer.get_node_names())

@@ -1,5 +1,5 @@
-"""The launched graph, fed by `ros2 bag play`, commands what `ergoskel replay` commands:
-in each layout of the launch file (composed, split, processes).
+"""The launched graph, fed by `ros2 bag play`, commands what `ergoskel replay` commands, and
+draws what its bag draws (/tf): in each layout of the launch file (composed, split, processes).
 
 Every node computes in float64 from the same float64 inputs as the replay, in
 the same sample order (the stamp gates of ergoskel_common.sync), so the
@@ -26,6 +26,8 @@ from ergoskel_runtime.replay import replay  # noqa: E402
 
 TOLERANCE = 1e-9
 SAMPLES = 7800
+VIEWS = 390  # the first sample of each 20 ms (view.publish_period_s)
+TOPICS = T.OUTPUT_TOPICS + (T.TF,)
 
 
 @pytest.mark.launch_test
@@ -38,7 +40,7 @@ class TestGraphMatchesReplay(unittest.TestCase):
 
     @classmethod
     def setUpClass(cls):
-        cls.collector = Collector()
+        cls.collector = Collector(TOPICS)
 
     @classmethod
     def tearDownClass(cls):
@@ -58,15 +60,16 @@ class TestGraphMatchesReplay(unittest.TestCase):
         self.assertEqual(c.get_parameter('pid', 'kp'), kp)
 
         duration = SAMPLES / 1000.0 / RATE
-        done = c.spin_until(lambda: all(len(r) >= SAMPLES for r in c.rows.values()),
+        want = {t.name: VIEWS if t is T.TF else SAMPLES for t in TOPICS}
+        done = c.spin_until(lambda: all(len(c.rows[k]) >= n for k, n in want.items()),
                             timeout_s=PLAY_DELAY_S + 3 * duration + 30)
         counts = {k: len(v) for k, v in c.rows.items()}
         self.assertTrue(done, f'not every output arrived: {counts}')
 
         with tempfile.TemporaryDirectory() as tmp:
             replay(bag_path(), Path(tmp) / 'ref')
-            ref = read_topics(Path(tmp) / 'ref' / 'bag', T.OUTPUT_TOPICS)
-        for topic in T.OUTPUT_TOPICS:
+            ref = read_topics(Path(tmp) / 'ref' / 'bag', TOPICS)
+        for topic in TOPICS:
             live = c.columns(topic.name)
             np.testing.assert_array_equal(live['stamp_ns'], ref[topic.name]['stamp_ns'],
                                           err_msg=topic.name)

@@ -21,8 +21,9 @@ from .bagio import (YAML_LOADER, BagError, BagPlan, Progress, finish_bag, plan_b
                     read_topics)
 from .graph import GraphParams, output_streams, run
 from .mcapfile import BuiltChunk, build_chunk
-from .report import FIGURES, diagnostics, png_bytes, strict_numbers, summarize
-from .view import view_streams
+from .report import FIGURES, diagnostics, lift_strip_figure, png_bytes, strict_numbers, \
+    summarize
+from .view import view_drawing, view_streams
 
 
 def check_inputs(bag: Path, inputs: dict) -> float:
@@ -131,12 +132,14 @@ class _ChunkSpace:
         return BuiltChunk(record, list(zip(cids, indexes)), *rest)
 
 
-_SHARED = None   # in the helper process: the claims, tasks, signals, bag and chunk space
+_SHARED = None   # in the helper process: the claims, tasks, signals, bag, chunk space, figures
 
 
-def _helper_process(taken, tasks, sig: dict, bag: BagPlan, space: _ChunkSpace) -> None:
+def _helper_process(taken, tasks, sig: dict, bag: BagPlan, space: _ChunkSpace, figures
+                    ) -> None:
     global _SHARED
-    _SHARED = taken, tasks, sig, bag, space   # inherited through the fork: nothing is pickled
+    # inherited through the fork: nothing is pickled
+    _SHARED = taken, tasks, sig, bag, space, figures
 
 
 def _take(taken, k: int) -> bool:
@@ -147,19 +150,19 @@ def _take(taken, k: int) -> bool:
     return free
 
 
-def _output(task: tuple[str, int], sig: dict, bag: BagPlan) -> bytes | BuiltChunk:
+def _output(task: tuple[str, int], sig: dict, bag: BagPlan, figures) -> bytes | BuiltChunk:
     """One output: a figure as PNG bytes, or one of the bag's chunks built."""
     kind, i = task
-    return build_chunk(bag.mcap, i) if kind == 'chunk' else png_bytes(FIGURES[i][1], sig)
+    return build_chunk(bag.mcap, i) if kind == 'chunk' else png_bytes(figures[i][1], sig)
 
 
 def _output_if_free(k: int) -> bytes | tuple | BuiltChunk | None:
     """In the helper process: task ``k``'s output (a chunk left in the chunk space); None if
     the replay's own process took it."""
-    taken, tasks, sig, bag, space = _SHARED
+    taken, tasks, sig, bag, space, figures = _SHARED
     if not _take(taken, k):
         return None
-    out = _output(tasks[k], sig, bag)
+    out = _output(tasks[k], sig, bag, figures)
     return out if tasks[k][0] == 'figure' else space.put(out)
 
 
@@ -177,13 +180,13 @@ class _Outputs:
     """
 
     def __init__(self, stack: contextlib.ExitStack, sig: dict, bag: BagPlan,
-                 with_figures: bool) -> None:
-        self._sig, self._bag = sig, bag
+                 figures: tuple) -> None:
+        self._sig, self._bag, self._figures = sig, bag, figures
         chunks = [('chunk', j) for j in range(bag.mcap.chunk_count)]
-        figures = [('figure', k) for k in range(len(FIGURES) if with_figures else 0)]
-        self._tasks = figures[:1] + chunks + figures[1:]
+        tasks = [('figure', k) for k in range(len(figures))]
+        self._tasks = tasks[:1] + chunks + tasks[1:]
         self._futures, self._pool = [], None
-        if not figures or 'fork' not in multiprocessing.get_all_start_methods():
+        if not tasks or 'fork' not in multiprocessing.get_all_start_methods():
             return
         ctx = multiprocessing.get_context('fork')
         self._taken = ctx.Array('b', len(self._tasks))
@@ -191,7 +194,7 @@ class _Outputs:
         self._pool = ProcessPoolExecutor(max_workers=1, mp_context=ctx,
                                          initializer=_helper_process,
                                          initargs=(self._taken, self._tasks, sig, bag,
-                                                   self._space))
+                                                   self._space, figures))
         self._made = False
         stack.callback(self._shut)
         self._futures = [self._pool.submit(_output_if_free, k) for k in range(len(self._tasks))]
@@ -210,7 +213,7 @@ class _Outputs:
                 # The other process takes its tasks in order: once one is its, so are those before.
                 if self._pool is not None and (k == 0 or not _take(self._taken, k)):
                     break
-                done[k] = _output(self._tasks[k], self._sig, self._bag)
+                done[k] = _output(self._tasks[k], self._sig, self._bag, self._figures)
                 if progress is not None and self._tasks[k][0] == 'chunk':
                     built += 1
                     progress('write', built / self._bag.mcap.chunk_count)
@@ -227,7 +230,7 @@ class _Outputs:
         if progress is not None:
             progress('write', 1.0)
         chunks = [done[k] for k, (kind, _) in enumerate(self._tasks) if kind == 'chunk']
-        pngs = {FIGURES[i][0]: done[k] for k, (kind, i) in enumerate(self._tasks)
+        pngs = {self._figures[i][0]: done[k] for k, (kind, i) in enumerate(self._tasks)
                 if kind == 'figure'}   # the tasks hold the figures in their order
         return chunks, pngs
 
@@ -237,7 +240,7 @@ def bag_contents(sig: dict, params: GraphParams, with_view: bool = True) -> tupl
     /diagnostics, and (``with_view``) what a viewer draws."""
     streams, extras = output_streams(sig, params), diagnostics(sig)
     if with_view:
-        view, once = view_streams(sig, params)
+        view, once = view_streams(sig, sig['view'])
         streams, extras = streams + view, extras + once
     return streams, extras
 
@@ -264,7 +267,8 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
                    progress: Progress | None = None, faults=(), with_figures: bool = True,
                    with_view: bool = True) -> tuple[dict, dict, dict]:
     """:func:`replay`, returning the summary, every signal, and the bag's clean inputs;
-    ``with_view=False`` leaves out what a viewer draws (the URDF, /tf, the markers)."""
+    ``with_view=False`` leaves out what a viewer draws (the URDF, /tf, the markers, the
+    lift strip): the replay as it was before them."""
     from .faults import inject
 
     bag, out = Path(bag), check_new(out, 'output folder')  # before any work
@@ -277,6 +281,11 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         sig = run(sensed, params, schedule, plant_joints=inputs[T.JOINT_STATES.name])
         if sig['stamp_ns'].size == 0:
             raise BagError(f'{bag}: no insole sample comes after the first joint state')
+        figures = FIGURES if with_figures else ()
+        if with_view:  # for the bag and the report's lift strip
+            sig['view'] = view_drawing(sig, params)
+        else:
+            figures = tuple(f for f in figures if f[1] is not lift_strip_figure)
         summary = strict_numbers(summarize(sig, params), sig)
         summary['input_gaps'] = input_gaps(inputs, dt_s)
         summary['faults_injected'] = [f.text for f in faults]
@@ -284,7 +293,7 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         with atomic_dir(out) as tmp:
             bag_plan = plan_bag(tmp / 'bag', sig['stamp_ns'], *bag_contents(sig, params,
                                                                             with_view))
-            chunks, pngs = _Outputs(stack, sig, bag_plan, with_figures).make(progress)
+            chunks, pngs = _Outputs(stack, sig, bag_plan, figures).make(progress)
             summary['messages_written'] = finish_bag(bag_plan, chunks)
             for name, png in pngs.items():
                 (tmp / name).write_bytes(png)

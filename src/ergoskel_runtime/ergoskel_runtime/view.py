@@ -36,9 +36,11 @@ def view_mask(sig: dict, period_s: float) -> np.ndarray:
     return mask
 
 
-def view_streams(sig: dict, params) -> tuple[list, list]:
-    """(streams, extras) for :func:`.bagio.plan_bag`: /tf and /view/markers on the view
-    ticks; /robot_description and /tf_static once, at the first tick."""
+def view_drawing(sig: dict, params) -> dict:
+    """What the view draws of a run, at its view ticks: ``mask`` (over the run's ticks),
+    ``skeleton``, the view's ``params``, ``moving`` (child -> translation, quaternion
+    arrays: /tf) and
+    ``markers`` (:func:`ergoskel_view.markers.marker_values`)."""
     sk = Skeleton.of(params.required_torque)
     mask = view_mask(sig, params.view.publish_period_s)
     pick = {k: np.asarray(sig[k])[mask] for k in (
@@ -46,18 +48,27 @@ def view_streams(sig: dict, params) -> tuple[list, list]:
         'spring_torque_nm', 'joint_torque_nm', 'stamp_ns')}
     moving = moving_transforms(pick['torso_flexion_rad'], pick['hip_flexion_rad'],
                                pick['hd_m'], sk)
-    tf = {}
-    for child, (xyz, q) in moving.items():
-        tf.update({f'{child}.{a}': v for a, v in zip('xyz', xyz)})
-        tf.update({f'{child}.q{a}': v for a, v in zip('xyzw', q)})
-    drawn = marker_values(
+    markers = marker_values(
         sk, params.view, torso_rad=pick['torso_flexion_rad'], hip_rad=pick['hip_flexion_rad'],
         hd_m=pick['hd_m'], cop_m=pick['cop_m'], load_kg=pick['load_kg'],
         required_nm=pick['body_torque_nm'], spring_nm=pick['spring_torque_nm'],
         motor_nm=pick['joint_torque_nm'], level=level_at(pick['stamp_ns'],
                                                          sig['safety_events']))
+    return {'mask': mask, 'skeleton': sk, 'params': params.view, 'moving': moving,
+            'markers': markers}
+
+
+def view_streams(sig: dict, drawing: dict) -> tuple[list, list]:
+    """(streams, extras) for :func:`.bagio.plan_bag` of a run's ``drawing``
+    (:func:`view_drawing`): /tf and /view/markers on the view ticks; /robot_description
+    and /tf_static once, at the first tick."""
+    mask, sk = drawing['mask'], drawing['skeleton']
+    tf = {}
+    for child, (xyz, q) in drawing['moving'].items():
+        tf.update({f'{child}.{a}': v for a, v in zip('xyz', xyz)})
+        tf.update({f'{child}.q{a}': v for a, v in zip('xyzw', q)})
     markers = {}
-    for name, m in drawn.items():
+    for name, m in drawing['markers'].items():
         markers.update({f'{name}.{a}': v for a, v in zip('xyz', m['position'])})
         markers.update({f'{name}.s{a}': v for a, v in zip('xyz', m['scale'])})
         markers.update({f'{name}.{c}': v for c, v in zip('rgba', m['rgba'])})

@@ -196,3 +196,33 @@ def moving_transforms(torso_rad, hip_rad, hd_m, sk: Skeleton) -> dict:
                          (np.sin(half) * s, np.sin(half) * c, np.cos(half) * s,
                           np.cos(half) * c))
     return out
+
+
+def _matrices(q) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of unit quaternions given as (x, y, z, w) arrays."""
+    x, y, z, w = (np.asarray(v, dtype=float) for v in q)
+    return np.stack([
+        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+        np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+        np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1),
+    ], -2)
+
+
+def world_positions(moving: dict, sk: Skeleton, frames) -> dict:
+    """frame -> its origin in ``world`` [m], (n, 3), chaining :func:`moving_transforms`'
+    ``moving`` (arrays over n samples) with the fixed frames, as a tf2 buffer would."""
+    parents = {child: parent for parent, child in MOVING}
+    steps = dict(moving)
+    for parent, child, xyz, q in sk.static_transforms():
+        parents[child], steps[child] = parent, (xyz, q)
+    n = np.asarray(moving['pelvis'][0][0]).size
+    out = {}
+    for frame in frames:
+        pos, f = np.zeros((n, 3)), frame
+        while f != C.WORLD_FRAME:  # p_parent = R p_child + t, up to the world
+            xyz, q = steps[f]
+            pos = np.einsum('nij,nj->ni', np.broadcast_to(_matrices(q), (n, 3, 3)), pos) \
+                + np.column_stack([np.broadcast_to(v, (n,)) for v in xyz])
+            f = parents[f]
+        out[frame] = pos
+    return out

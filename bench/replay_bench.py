@@ -2,7 +2,8 @@
 
 Run by hand:  .venv/bin/python bench/replay_bench.py
 Prints, side by side and measured in this one run: the whole `ergoskel replay`
-(read, every stage, output bag, summary and figures written), rosbags alone
+(read, every stage, output bag, summary and figures written), the same without what a
+viewer draws (no URDF, /tf, markers or lift strip: the replay before ergoskel_view), rosbags alone
 reading and deserializing every message of the input bag one by one, and the
 trial's own duration; then the ratios, a straight line fitted to replay time
 against trial length (fixed cost + cost per trial second, and how far the
@@ -33,9 +34,10 @@ from rosbags.rosbag2 import Reader
 
 from ergoskel_runtime import topics as T
 from ergoskel_runtime.bagio import read_topics, write_bag
-from ergoskel_runtime.graph import GraphParams, output_streams, run
-from ergoskel_runtime.replay import at_bag_rate, check_inputs, replay
-from ergoskel_runtime.report import diagnostics, figures, pyplot
+from ergoskel_runtime.graph import GraphParams, run
+from ergoskel_runtime.replay import at_bag_rate, bag_contents, check_inputs, replay
+from ergoskel_runtime.report import figures, pyplot
+from ergoskel_runtime.view import view_drawing
 from ergoskel_trials.synth import LiftSpec, write_trial
 
 TRIALS = {'~10 s': LiftSpec(lift_duration_s=1.9, repetitions=1),
@@ -56,11 +58,11 @@ def plain_read_s(bag: Path) -> tuple[float, int]:
 TYPESTORE = T.TYPESTORE
 
 
-def replay_s(bag: Path, work: Path) -> float:
+def replay_s(bag: Path, work: Path, with_view: bool = True) -> float:
     out = work / 'out'
     shutil.rmtree(out, ignore_errors=True)
     t0 = time.perf_counter()
-    replay(bag, out)
+    replay(bag, out, with_view=with_view)
     return time.perf_counter() - t0
 
 
@@ -75,11 +77,13 @@ def phases_s(bag: Path, work: Path) -> dict[str, float]:
     params = at_bag_rate(GraphParams(), bag, check_inputs(bag, inputs))
     sig = run(inputs, params, plant_joints=inputs[T.JOINT_STATES.name])
     out['graph'] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    sig['view'] = view_drawing(sig, params)
+    out['view'] = time.perf_counter() - t0
     shutil.rmtree(work / 'phase', ignore_errors=True)
     (work / 'phase').mkdir()
     t0 = time.perf_counter()
-    write_bag(work / 'phase' / 'bag', sig['stamp_ns'], output_streams(sig, params),
-              diagnostics(sig))
+    write_bag(work / 'phase' / 'bag', sig['stamp_ns'], *bag_contents(sig, params))
     out['write'] = time.perf_counter() - t0
     t0 = time.perf_counter()
     figures(sig, work / 'phase')
@@ -110,14 +114,15 @@ def main() -> None:
             bag = work / label.strip('~ ').replace(' ', '')
             trial = write_trial(bag, spec)
             duration = trial['t_s'].size / spec.rate_hz
-            read, whole, phases = [], [], []
+            read, whole, bare, phases = [], [], [], []
             for _ in range(args.repeat):  # interleaved, so a busy spell hits all alike
                 read.append(plain_read_s(bag)[0])
                 whole.append(replay_s(bag, work))
+                bare.append(replay_s(bag, work, with_view=False))
                 phases.append(phases_s(bag, work))
             n_msgs = plain_read_s(bag)[1]
             best = {k: min(p[k] for p in phases) for k in phases[0]}
-            rows.append((label, duration, n_msgs, min(whole), min(read), best))
+            rows.append((label, duration, n_msgs, min(whole), min(read), best, min(bare)))
         first = work / '10s'
         cli = [str(Path(sys.executable).with_name('ergoskel')), 'replay', '-q', str(first),
                '-o', str(work / 'cold')]
@@ -127,9 +132,13 @@ def main() -> None:
             cold.append((cold_s(cli), cold_s([sys.executable, '-c', COLD_READ, str(first)])))
     print(f'{"trial":>8} {"duration":>9} {"in msgs":>8} {"replay":>8} {"rosbags read":>13} '
           f'{"replay/read":>12} {"replay/duration":>16}')
-    for label, duration, n, whole, read, _ in rows:
+    for label, duration, n, whole, read, _, _ in rows:
         print(f'{label:>8} {duration:8.1f}s {n:8d} {whole:7.2f}s {read:12.2f}s '
               f'{whole / read:12.2f} {whole / duration:16.3f}')
+    print('what the view adds (URDF, /tf, markers, lift strip), same run:')
+    for label, _, _, whole, _, _, bare in rows:
+        print(f'{label:>8} without {bare:6.2f}s  with {whole:6.2f}s  '
+              f'growth {100.0 * (whole / bare - 1.0):+5.1f} %')
     d = np.array([r[1] for r in rows])
     w = np.array([r[3] for r in rows])
     per_s, fixed = np.polyfit(d, w, 1)
@@ -137,7 +146,7 @@ def main() -> None:
     print(f'replay time = {fixed:.3f} s + {1000 * per_s:.2f} ms per trial second; the points '
           f'fall within {1000 * np.max(np.abs(off)):.0f} ms of that line')
     print('phases alone (s), as a fraction of the rosbags read:')
-    for label, _, _, _, read, best in rows:
+    for label, _, _, _, read, best, _ in rows:
         print(f'{label:>8} ' + '  '.join(f'{k} {v:.3f} ({v / read:.2f})' for k, v in best.items()))
     c_replay, c_read = min(c[0] for c in cold), min(c[1] for c in cold)
     print(f'cold, a new process each, ~10 s trial: `ergoskel replay` {c_replay:.2f} s, rosbags '

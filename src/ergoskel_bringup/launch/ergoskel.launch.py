@@ -33,8 +33,6 @@ from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, Pyth
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
-from ergoskel_common.param_file import load_yaml, matches
-
 NODES = (('ergoskel_sensing', 'insole'), ('ergoskel_sensing', 'cop'),
          ('ergoskel_estimation', 'hd'), ('ergoskel_estimation', 'required_torque'),
          ('ergoskel_control', 'pid'), ('ergoskel_control', 'safety'),
@@ -52,15 +50,6 @@ LAYOUTS = {
 }
 INPUTS = ('/insole/right/voltage', '/exo/joint_states')  # what the graph takes from a bag
 CLOCK_STEP_S = 0.002  # of bag time between two /clock ticks of a played bag
-
-
-def wearer_parameters(params_file: str) -> dict:
-    """The required_torque node's parameters as the file sets them, for the view node."""
-    out = {}
-    for entry, values in load_yaml(params_file).items():
-        if matches(entry, '/required_torque'):
-            out.update(values)
-    return out
 
 
 def _given(name):
@@ -92,14 +81,11 @@ def generate_launch_description():
             default_value=PythonExpression(["'true' if '", LaunchConfiguration('bag'),
                                             "' else 'false'"])),
     ]
+    parameters = [params_file, {'use_sim_time': use_sim_time}]
 
     # A composed process has no name: it would rename all its nodes; each finds its block
-    # in the parameter file by its own. The view draws the wearer that required_torque
-    # models: it gets that block too (in a shared process every node is offered it, and
-    # only those two declare it).
+    # in the parameter file by its own.
     def nodes(context):
-        wearer = wearer_parameters(params_file.perform(context))
-        parameters = [params_file, {'use_sim_time': use_sim_time}, wearer]
         return [Node(package=pkg, executable=exe, name=name, output='screen',
                      parameters=parameters)
                 for pkg, exe, name in LAYOUTS[LaunchConfiguration('layout').perform(context)]]

@@ -19,7 +19,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from .params import ParamError, build, infos
 
 
-def _plain(value):
+def plain(value):
     """rclpy gives arrays as array.array; the stage configs take tuples."""
     if hasattr(value, '__len__') and not isinstance(value, str):
         return tuple(value)
@@ -47,12 +47,12 @@ class StageParameters:
             default = list(info.default) if isinstance(info.default, tuple) else info.default
             node.declare_parameter(info.name, default, desc)
             self._names.add(info.name)
-        values = {n: _plain(node.get_parameter(n).value) for n in self._names}
+        values = {n: plain(node.get_parameter(n).value) for n in self._names}
         self.config = build(cls, values)  # a bad parameter file stops the node here
         node.add_on_set_parameters_callback(self._on_set)
 
     def _on_set(self, params) -> SetParametersResult:
-        values = {p.name: _plain(p.value) for p in params if p.name in self._names}
+        values = {p.name: plain(p.value) for p in params if p.name in self._names}
         if not values:
             return SetParametersResult(successful=True)
         try:

@@ -9,23 +9,29 @@
 
 One drawing per ``publish_period_s`` of sample time (the first sample of each),
 from the same numbers as the replay's bag (ergoskel_runtime.view). The wearer
-(mass, stature, segment fractions) is the required_torque node's: the launch
-file hands this node that block of the parameter file.
+(mass, stature, segment fractions) is the one the estimate models: this node asks
+the required_torque node for its parameters, draws nothing until it has them, and
+follows their changes on /parameter_events.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
+from rcl_interfaces.msg import ParameterEvent
 from geometry_msgs.msg import Point, PointStamped, TransformStamped, Vector3Stamped, \
     WrenchStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.parameter import parameter_value_to_python
+from rclpy.parameter_client import AsyncParameterClient
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_parameter_events
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from tf2_ros import StaticTransformBroadcaster, TransformBroadcaster
 from visualization_msgs.msg import Marker, MarkerArray
 
 from ergoskel_common import contract as C
+from ergoskel_common.params import ParamError, build, infos
 from ergoskel_common.ros_io import header, joint_values, stamp_ns, subscribe
-from ergoskel_common.ros_params import StageParameters
+from ergoskel_common.ros_params import StageParameters, plain
 from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import Joiner
 from ergoskel_estimation.required_torque import TorqueParams
@@ -38,14 +44,18 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)  # as robot_state_publisher
 DRAWING_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 EXACT = ('hd', 'cop', 'load', 'required', 'spring', 'motor')
+WEARER_NODE = '/required_torque'  # whose parameters are the wearer
+ASK_EVERY_S = 0.5                # of wall time, until the wearer node answers
 
 
 class ViewNode(Node):
 
     def __init__(self):
         super().__init__('view')
-        self.wearer = StageParameters(self, TorqueParams, on_change=self.on_wearer)
         self.params = StageParameters(self, ViewParams)
+        self.wearer, self.skeleton, self.asked = None, None, None
+        self.wearer_names = [i.name for i in infos(TorqueParams)]
+        self.wearer_client = AsyncParameterClient(self, WEARER_NODE)
         self.joiner = Joiner(exact=EXACT, hold=('angles',))
         self.level = 0           # the supervisor's last diagnostic level
         self.last_period = None  # the sample-time period last drawn
@@ -53,7 +63,11 @@ class ViewNode(Node):
         self.static_tf = StaticTransformBroadcaster(self)
         self.tf = TransformBroadcaster(self)
         self.markers_pub = self.create_publisher(MarkerArray, C.VIEW_MARKERS, DRAWING_QOS)
-        self.on_wearer(self.wearer.config)
+        # A steady timer: on a bag's clock, time stands still until the bag plays.
+        self.ask_timer = self.create_timer(ASK_EVERY_S, self.ask_wearer,
+                                           clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_subscription(ParameterEvent, '/parameter_events', self.on_parameter_event,
+                                 qos_profile_parameter_events)
         def take(key, value_of):
             return lambda msgs: [self.draw(self.joiner.add(key, stamp_ns(m), value_of(m)))
                                  for m in msgs]
@@ -70,9 +84,36 @@ class ViewNode(Node):
         self.create_subscription(DiagnosticArray, C.DIAGNOSTICS, self.on_diagnostics,
                                  DRAWING_QOS)
 
-    def on_wearer(self, wearer: TorqueParams) -> None:
+    def ask_wearer(self) -> None:
+        if self.asked is None and self.wearer_client.services_are_ready():
+            self.asked = self.wearer_client.get_parameters(self.wearer_names)
+            self.asked.add_done_callback(self.on_wearer_values)
+
+    def on_wearer_values(self, future) -> None:
+        if future.exception() is not None:  # the call failed: ask again at the next tick
+            self.asked = None
+            return
+        values = future.result().values
+        self.set_wearer({n: plain(parameter_value_to_python(v))
+                         for n, v in zip(self.wearer_names, values)})
+        self.ask_timer.cancel()
+
+    def on_parameter_event(self, event: ParameterEvent) -> None:
+        if event.node != WEARER_NODE or self.wearer is None:
+            return
+        changed = {p.name: plain(parameter_value_to_python(p.value))
+                   for p in event.changed_parameters if p.name in self.wearer_names}
+        if changed:
+            self.set_wearer(changed)
+
+    def set_wearer(self, values: dict) -> None:
         """A new wearer: a new URDF and new fixed frames, published latched."""
-        self.skeleton = Skeleton.of(wearer)
+        try:
+            self.wearer = build(TorqueParams, values, self.wearer)
+        except ParamError as exc:  # required_torque accepted it; a newer ergoskel may differ
+            self.get_logger().error(f'{WEARER_NODE} gives a wearer this view refuses: {exc}')
+            return
+        self.skeleton = Skeleton.of(self.wearer)
         self.description_pub.publish(String(data=robot_description(self.skeleton)))
         stamp = self.get_clock().now().to_msg()
         fixed = []
@@ -94,6 +135,8 @@ class ViewNode(Node):
     def draw(self, samples) -> None:
         period_ns = int(round(self.params.config.publish_period_s * 1e9))
         for t, s in samples:
+            if self.skeleton is None:  # the wearer not known yet: nothing to draw with
+                continue
             if self.last_period is not None and t // period_ns <= self.last_period:
                 continue
             self.last_period = t // period_ns

@@ -1,4 +1,5 @@
-"""The view node under real rclpy: what it draws, when, and for which wearer."""
+"""The view node under real rclpy: what it draws, when, and for which wearer (the
+required_torque node's, asked for at start and followed when it changes)."""
 
 import math
 
@@ -8,6 +9,7 @@ rclpy = pytest.importorskip(
     'rclpy', reason='rclpy (ROS 2 Jazzy) is not installed here: node tests need the real rclpy')
 
 from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 from std_msgs.msg import String  # noqa: E402
@@ -19,6 +21,7 @@ from ergoskel_common.params import build  # noqa: E402
 from ergoskel_common.ros_io import joint_state, point, vector, wrench  # noqa: E402
 from ergoskel_common.ros_testing import Probe  # noqa: E402
 from ergoskel_estimation.required_torque import TorqueParams  # noqa: E402
+from ergoskel_estimation.required_torque_node import RequiredTorqueNode  # noqa: E402
 from ergoskel_view.markers import MARKERS, ViewParams, marker_values  # noqa: E402
 from ergoskel_view.skeleton import MOVING, Skeleton, moving_transforms  # noqa: E402
 from ergoskel_view.urdf import robot_description  # noqa: E402
@@ -47,6 +50,7 @@ def _sample(probe, t, torso, hip, hd, load_kg, tau):
 
 
 def test_view_node_draws_the_first_sample_of_each_period(ros):
+    wearer_node = RequiredTorqueNode()  # given WEARER on the command line
     probe = Probe(ViewNode(), {C.TF: TFMessage, C.VIEW_MARKERS: MarkerArray},
                   {C.JOINT_STATES: JointState, C.HD: PointStamped, C.INSOLE_COP: PointStamped,
                    C.LOAD: Vector3Stamped, C.REQUIRED_TORQUE: WrenchStamped,
@@ -56,7 +60,11 @@ def test_view_node_draws_the_first_sample_of_each_period(ros):
         String, C.ROBOT_DESCRIPTION, latched.append,
         QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    probe.executor.add_node(wearer_node)
     try:
+        probe.spin_until(lambda: latched)  # the view has asked required_torque for the wearer
+        sk = Skeleton.of(build(TorqueParams, WEARER))
+        assert latched[0].data == robot_description(sk)
         period = int(ViewParams().publish_period_s * 1e9)
         samples = [(2 * period, 0.9, 1.2, 0.35, 10.0, 40.0),
                    (2 * period + 1_000_000, 0.95, 1.25, 0.36, 10.0, 42.0),  # same period
@@ -68,9 +76,6 @@ def test_view_node_draws_the_first_sample_of_each_period(ros):
                                                   [0.0, 0.0], [0.0, 0.0]))
         tfs = probe.wait_for(C.TF, 2)
         markers = probe.wait_for(C.VIEW_MARKERS, 2)
-        probe.spin_until(lambda: latched)
-        sk = Skeleton.of(build(TorqueParams, WEARER))
-        assert latched[0].data == robot_description(sk)
         assert len(tfs) == 2 and len(markers) == 2
         for msg, (t, torso, hip, hd, load, tau) in zip(tfs, (samples[0], samples[2])):
             want = moving_transforms(torso, hip, hd, sk)
@@ -91,5 +96,13 @@ def test_view_node_draws_the_first_sample_of_each_period(ros):
         assert last['required_torque'].points[1].x == drawn['required_torque']['points'][1][0]
         assert last['hd'].points[2].z == drawn['hd']['points'][2][2]
         assert [m.header.frame_id for m in markers[1].markers] == [s.frame for s in MARKERS]
+
+        # A new stature on required_torque: the view follows, a new URDF goes out.
+        wearer_node.set_parameters([Parameter('height_m', value=1.81)])
+        probe.spin_until(lambda: len(latched) > 1)
+        taller = Skeleton.of(build(TorqueParams, {**WEARER, 'height_m': 1.81}))
+        assert latched[-1].data == robot_description(taller)
     finally:
+        probe.executor.remove_node(wearer_node)
+        wearer_node.destroy_node()
         probe.close()

@@ -152,3 +152,30 @@ def test_the_markers_follow_the_estimates(viewed):
     seen = np.isfinite(cop)
     np.testing.assert_array_equal(drawn['cop.x'][seen], cop[seen])
     assert np.all(drawn['cop.a'][~seen] == 0.0)
+
+
+def test_the_foxglove_layout_reads_what_the_bag_holds(viewed):
+    """docs/foxglove/ergoskel.json is the generated layout, and every topic and message path
+    it names is in a replay's bag (so the layout opens the bag as it is)."""
+    import json
+    from pathlib import Path
+
+    from ergoskel_common import contract as C
+    from ergoskel_runtime.codec import get_field
+    from ergoskel_view import foxglove
+
+    committed = Path(__file__).resolve().parents[3] / 'docs' / 'foxglove' / 'ergoskel.json'
+    assert json.loads(committed.read_text()) == foxglove.layout(), \
+        'regenerate with: python -m ergoskel_view.foxglove > docs/foxglove/ergoskel.json'
+    _, out, _ = viewed
+    first = {}
+    with Reader(out) as reader:
+        for conn, _, raw in reader.messages():
+            first.setdefault(conn.topic, T.TYPESTORE.deserialize_cdr(raw, conn.msgtype))
+    layer = foxglove.layout()['configById'][foxglove.THREE_D]
+    assert layer['layers']['wearer']['topic'] in first
+    assert set(layer['topics']) <= set(first) and C.TF in first and C.TF_STATIC in first
+    for path in foxglove.plot_paths():
+        topic, field = path[:path.index('.', 1)], path[path.index('.', 1) + 1:]
+        assert topic in first, path
+        assert isinstance(get_field(first[topic], field), float), path

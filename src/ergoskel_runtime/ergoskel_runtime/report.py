@@ -321,13 +321,18 @@ def key_instants(sig: dict) -> list[tuple[str, int | None]]:
 
 
 STRIP_DEG_PER_NM = 2.0  # arc of a torque in the lift strip
+STRIP_STEP_M = 1.6      # between the strip's figures
 _STRIP_FRAMES = ('right_foot', 'right_shank', 'pelvis', C.L5S1_FRAME, 'right_arm',
                  'right_hand', 'trunk', C.HIP_FRAME)
 
 
 def lift_strip_figure(sig: dict, path: Path) -> Path:
     """The posture, the load and the hip torques at the lift's key instants, side on: the
-    frames of /tf and the markers of /view/markers, as a viewer draws them."""
+    frames of /tf and the markers of /view/markers, as a viewer draws them.
+
+    One axes holds the five figures side by side, ``STRIP_STEP_M`` apart: a figure's cost
+    is mostly its axes, and this one is drawn on every replay."""
+    from matplotlib.collections import LineCollection, PatchCollection
     from matplotlib.patches import Arc, Circle, Rectangle
 
     from ergoskel_view.markers import MARKERS
@@ -335,67 +340,66 @@ def lift_strip_figure(sig: dict, path: Path) -> Path:
 
     plt = pyplot()
     view, t = sig['view'], time_s(sig)[sig['view']['mask']]
-    sk, marks = view['skeleton'], view['markers']
+    sk, marks, per_nm = view['skeleton'], view['markers'], view['params'].torque_arrow_m_per_nm
     at = world_positions(view['moving'], sk, _STRIP_FRAMES)
     instants = key_instants(sig)
-    fig, axes = plt.subplots(1, max(len(instants), 1), figsize=(12, 3.6), sharey=True)
     colour = {spec.name: spec.rgb for spec in MARKERS}
-    for ax, (label, k) in zip(np.atleast_1d(axes), instants):
-        ax.set_aspect('equal')
-        ax.set_xlim(-0.6, 1.0)
-        ax.set_ylim(-0.05, sk.knee_height_m + sk.thigh_m + sk.trunk_m + sk.head_m + 0.1)
-        ax.set_xticks([])
-        ax.set_yticks([])
+    top = sk.knee_height_m + sk.thigh_m + sk.trunk_m + sk.head_m
+    fig, ax = plt.subplots(figsize=(12, 3.4))
+    body, arms, hd_lines, patches = [], [], [], []
+    for n, (label, k) in enumerate(instants):
+        dx = n * STRIP_STEP_M
         if k is None:
-            ax.set_title(f'{label}: none', fontsize=9)
+            ax.text(dx + 0.2, top + 0.05, f'{label}: none', ha='center', fontsize=9)
             continue
-        x = {f: at[f][k, 0] for f in _STRIP_FRAMES}   # world x forward, z up: side on
+        x = {f: dx + at[f][k, 0] for f in _STRIP_FRAMES}   # world x forward, z up: side on
         z = {f: at[f][k, 2] for f in _STRIP_FRAMES}
-        chain = ('right_foot', 'right_shank', 'pelvis', 'trunk', 'right_arm', 'right_hand')
-        ax.plot([x[f] for f in chain[:3]], [z[f] for f in chain[:3]], '-o', color='0.3',
-                lw=2, ms=3)
-        ax.plot([x['pelvis'], x[C.L5S1_FRAME]], [z['pelvis'], z[C.L5S1_FRAME]], color='0.3',
-                lw=2)
-        ax.plot([x['trunk'], x['right_arm']], [z['trunk'], z['right_arm']], '-o', color='0.3',
-                lw=4, ms=3)
-        ax.plot([x['right_arm'], x['right_hand']], [z['right_arm'], z['right_hand']], '-o',
-                color='0.45', lw=2, ms=3)
+        for chain, into in ((('right_foot', 'right_shank', 'pelvis', C.L5S1_FRAME), body),
+                            (('pelvis', 'trunk', 'right_arm'), body),
+                            (('right_arm', 'right_hand'), arms)):
+            into.append([(x[f], z[f]) for f in chain])
         up = np.array([x['right_arm'] - x['trunk'], z['right_arm'] - z['trunk']])
         head = np.array([x['right_arm'], z['right_arm']]) + 0.5 * sk.head_m * up / np.hypot(*up)
-        ax.add_patch(Circle(head, 0.4 * sk.head_m, fill=False, color='0.3', lw=1.5))
-        ax.plot([-0.2, 0.3], [0.0, 0.0], color='0.6', lw=1)
+        patches.append(Circle(head, 0.4 * sk.head_m, fill=False, color='0.3', lw=1.5))
         hd = marks['hd']['points']   # in l5s1's lab-parallel axes: Y forward, Z up
-        ax.plot([x[C.L5S1_FRAME] + hd[j][1][k] for j in range(3)],
-                [z[C.L5S1_FRAME] + hd[j][2][k] for j in range(3)], ':',
-                color=colour['hd'], lw=1.5)
-        load = marks['load']
-        held_kg = 0.0
+        hd_lines.append([(x[C.L5S1_FRAME] + hd[j][1][k], z[C.L5S1_FRAME] + hd[j][2][k])
+                         for j in range(3)])
+        load, held_kg = marks['load'], 0.0
         if load['rgba'][3][k] > 0:
             side = load['scale'][0][k]
             held_kg = side ** 3 * view['params'].load_density_kg_m3
-            ax.add_patch(Rectangle((x[C.L5S1_FRAME] + load['position'][1][k] - side / 2,
-                                    z[C.L5S1_FRAME] + load['position'][2][k] - side / 2),
-                                   side, side, color=colour['load'], alpha=0.8))
-        per_nm = view['params'].torque_arrow_m_per_nm
+            patches.append(Rectangle((x[C.L5S1_FRAME] + load['position'][1][k] - side / 2,
+                                      z[C.L5S1_FRAME] + load['position'][2][k] - side / 2),
+                                     side, side, color=colour['load'], alpha=0.8))
         for j, name in enumerate(('required_torque', 'spring_torque', 'motor_torque')):
             torque_nm = marks[name]['points'][1][0][k] / per_nm   # the arrow's length
             span = float(np.clip(STRIP_DEG_PER_NM * torque_nm, -330.0, 330.0))
-            radius = 0.08 + 0.04 * j
+            diameter = 2 * (0.08 + 0.04 * j)
             if abs(span) > 1.0:   # extension turns the trunk back: clockwise, side on
-                ax.add_patch(Arc((x[C.HIP_FRAME], z[C.HIP_FRAME]), 2 * radius, 2 * radius,
-                                 theta1=90.0 - max(span, 0.0), theta2=90.0 - min(span, 0.0),
-                                 color=colour[name], lw=2))
-        ax.set_title(f'{label}, {t[k]:.2f} s', fontsize=9)
+                patches.append(Arc((x[C.HIP_FRAME], z[C.HIP_FRAME]), diameter, diameter,
+                                   theta1=90.0 - max(span, 0.0), theta2=90.0 - min(span, 0.0),
+                                   color=colour[name], lw=2))
         tau_1 = marks['required_torque']['points'][1][0][k] / per_nm
-        ax.text(0.02, 0.02, f'tau_1 {tau_1:.0f} N.m, load {held_kg:.1f} kg',
-                transform=ax.transAxes, fontsize=8)
+        ax.text(dx + 0.2, top + 0.05, f'{label}, {t[k]:.2f} s', ha='center', fontsize=9)
+        ax.text(dx + 0.2, -0.12, f'tau_1 {tau_1:.0f} N.m, load {held_kg:.1f} kg',
+                ha='center', fontsize=8)
+    ax.add_collection(LineCollection(body, colors='0.3', linewidths=2.5))
+    ax.add_collection(LineCollection(arms, colors='0.5', linewidths=2))
+    ax.add_collection(LineCollection(hd_lines, colors=[colour['hd']], linewidths=1.5,
+                                     linestyles=':'))
+    ax.add_collection(PatchCollection(patches, match_original=True))
+    ax.plot([-0.3, (len(instants) - 1) * STRIP_STEP_M + 0.7], [0.0, 0.0], color='0.7', lw=1)
+    ax.set_xlim(-0.6, max(len(instants), 1) * STRIP_STEP_M - 0.6)
+    ax.set_ylim(-0.2, top + 0.2)
+    ax.set_aspect('equal')
+    ax.set_axis_off()
     handles = [plt.Line2D([], [], color=colour[n], lw=2, label=lbl) for n, lbl in (
         ('required_torque', 'required tau_1'), ('spring_torque', 'spring tau_2'),
         ('motor_torque', 'motor delivered'), ('hd', 'HD'), ('load', 'load'))]
     fig.legend(handles=handles, loc='lower center', ncol=5, fontsize=8, frameon=False)
     fig.suptitle('The lift at its key instants (the view\'s frames and markers, side on; '
                  'arc length follows the hip torque)', fontsize=10)
-    fig.subplots_adjust(left=0.01, right=0.99, bottom=0.1, top=0.86, wspace=0.05)
+    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.08, top=0.9)
     save_png(fig, path)
     return path
 

@@ -149,6 +149,12 @@ class CloudTopic(Topic):
     point_fields: tuple = ()
 
 
+def _stamps_of(sequence: str, count: int) -> tuple[tuple[str, str], ...]:
+    """The stamp paths of each of ``count`` stamped messages in the field ``sequence``."""
+    return tuple((f'{sequence}[{i}].header.stamp.sec', f'{sequence}[{i}].header.stamp.nanosec')
+                 for i in range(count))
+
+
 @dataclasses.dataclass(frozen=True)
 class TfTopic(Topic):
     """TFMessage of fixed (parent, child) ``frames``; signals ``<child>.x`` .. ``<child>.qw``."""
@@ -157,8 +163,7 @@ class TfTopic(Topic):
 
     @property
     def stamps(self):
-        return tuple((f'transforms[{i}].header.stamp.sec', f'transforms[{i}].header.stamp.nanosec')
-                     for i in range(len(self.frames)))
+        return _stamps_of('transforms', len(self.frames))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -169,8 +174,7 @@ class MarkerTopic(Topic):
 
     @property
     def stamps(self):
-        return tuple((f'markers[{i}].header.stamp.sec', f'markers[{i}].header.stamp.nanosec')
-                     for i in range(len(self.specs)))
+        return _stamps_of('markers', len(self.specs))
 
 
 _TRANSFORM = {'x': 'translation.x', 'y': 'translation.y', 'z': 'translation.z',

@@ -179,3 +179,52 @@ def test_the_foxglove_layout_reads_what_the_bag_holds(viewed):
         topic, field = path[:path.index('.', 1)], path[path.index('.', 1) + 1:]
         assert topic in first, path
         assert isinstance(get_field(first[topic], field), float), path
+
+
+def test_the_bag_passes_the_crc_checking_reader(viewed):
+    """mcap's own reader, checking every CRC, reads every message of the bag, the view's
+    among them, and each decodes as its schema says."""
+    from collections import Counter
+
+    from mcap.reader import make_reader
+
+    _, out, _ = viewed
+    (file,) = out.glob('*.mcap')
+    with open(file, 'rb') as f:
+        reader = make_reader(f, validate_crcs=True)
+        seen = Counter()
+        for schema, channel, message in reader.iter_messages():
+            seen[channel.topic] += 1
+            if channel.topic in (T.TF.name, T.VIEW_MARKERS.name, T.TF_STATIC_TOPIC,
+                                 T.ROBOT_DESCRIPTION_TOPIC):
+                T.TYPESTORE.deserialize_cdr(message.data, schema.name)
+        count = reader.get_summary().statistics.message_count
+    assert sum(seen.values()) == count
+    assert seen[T.TF_STATIC_TOPIC] == seen[T.ROBOT_DESCRIPTION_TOPIC] == 1
+    assert seen[T.TF.name] == seen[T.VIEW_MARKERS.name] > 100
+
+
+def test_lift_strip_instants_are_the_lifts(stoop_bag, tmp_path):
+    """The strip's key instants on the bundled stoop, against the lift's own truth: lift-off
+    (as the device sees it: the load estimate leaving 'no load') after the hands first
+    carry the box and within 0.2 s of it (0.14 s on this lift: the estimate confirms a
+    grasp from the sole force), the peak moment within 0.15 s of the true L5/S1 moment's
+    peak (the validation's target), the deepest bend the view sample of largest flexion."""
+    from ergoskel_runtime.replay import replay_signals
+    from ergoskel_runtime.report import key_instants
+
+    _, sig, _ = replay_signals(stoop_bag, tmp_path / 'out')
+    truth = read_topics(stoop_bag, [T.TRUTH_L5S1])[T.TRUTH_L5S1.name]
+    mask = sig['view']['mask']
+    t = sig['stamp_ns'][mask]
+    at = dict(key_instants(sig))
+    assert list(at) == ['start', 'deepest bend', 'lift-off', 'peak moment', 'upright']
+    assert at['start'] == 0
+    assert at['deepest bend'] == int(np.argmax(sig['torso_flexion_rad'][mask]))
+    carried = truth['stamp_ns'][np.argmax(truth['hand_load_n'] > 1.0)]
+    assert 0.0 <= (int(t[at['lift-off']]) - int(carried)) * 1e-9 < 0.2
+    true_peak = truth['stamp_ns'][np.argmax(truth['l5s1_moment_nm'])]
+    assert abs(int(t[at['peak moment']]) - int(true_peak)) * 1e-9 < 0.15
+    assert at['peak moment'] < at['upright']
+    assert sig['torso_flexion_rad'][mask][at['upright']] < np.radians(5.0)
+    assert (tmp_path / 'out' / 'lift_strip.png').stat().st_size > 10_000

@@ -8,7 +8,7 @@ replay writes in bulk and the view node puts into its messages:
   undefined, the foot unloaded);
 * ``hd``: a line from L5/S1 forward by HD, then down to the hands: HD is the
   horizontal lever arm of the load;
-* ``load``: a box hanging from the hands, its volume the estimated mass at
+* ``load``: a box held at the hands, its volume the estimated mass at
   ``load_density_kg_m3`` (hidden below 50 g);
 * ``required_torque``, ``spring_torque``, ``motor_torque``: arrows along the hip
   unit's axis (X, the wearer's right), ``torque_arrow_m_per_nm`` long per N.m,
@@ -111,7 +111,7 @@ def marker_values(sk: Skeleton, vp: ViewParams, *, torso_rad, hip_rad, hd_m, cop
         'hd': {'position': (zero, zero, zero), 'scale': (0.01 * one, zero, zero),
                'rgba': shown(MARKERS[1].rgb, np.isfinite(hd)),
                'points': ((zero, zero, zero), (zero, hd, zero), (zero, hd, drop))},
-        'load': {'position': (zero, hd, drop - 0.5 * side),
+        'load': {'position': (zero, hd, drop),
                  'scale': (np.maximum(side, 1e-3),) * 3, 'rgba': shown(MARKERS[2].rgb, held),
                  'points': ()},
     }

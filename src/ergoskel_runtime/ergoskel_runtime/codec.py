@@ -142,22 +142,43 @@ class FixedLayout:
         if bytes(self.proto[:2]) != b'\x00\x01':
             raise FieldError('expected little-endian CDR')
         self.fields: dict[str, tuple[int, str]] = {}
+        paths = list(dict.fromkeys(paths))
+        formats = [_field_format(prototype, path, typestore) for path in paths]
+        try:
+            self._locate_all(paths, formats)
+        except FieldError:  # a sentinel's bytes found twice: look for each field alone
+            self.fields = {}
+            for path, fmt in zip(paths, formats):
+                self._locate_all([path], [fmt])
         mask = np.ones(self.proto.size, dtype=bool)
-        for path in paths:
-            fmt = _field_format(prototype, path, typestore)
-            pack, size, sentinel = _FORMATS[fmt]
-            # A copy of the prototype; its byte arrays are views of this fresh buffer.
-            probe = typestore.deserialize_cdr(self.proto.copy(), self.msgtype)
-            _set(probe, path, sentinel)
-            raw = bytes(typestore.serialize_cdr(probe, self.msgtype))
-            off = raw.find(struct.pack(pack, sentinel))
-            diff = np.nonzero(np.frombuffer(raw, np.uint8) != self.proto)[0]
-            if len(raw) != self.proto.size or off < 0 or (
-                    diff.size and (diff.min() < off or diff.max() >= off + size)):
+        for off, fmt in self.fields.values():
+            mask[off:off + _FORMATS[fmt][1]] = False
+        self._fixed = mask
+
+    def _locate_all(self, paths: Sequence[str], formats: Sequence[str]) -> None:
+        """Find ``paths``' offsets from one serialization of the prototype with each field
+        set to a sentinel of its own (one serialization, not one per field: a TFMessage has
+        a hundred fields); raises FieldError where one cannot be told apart."""
+        probe = self._typestore.deserialize_cdr(self.proto.copy(), self.msgtype)
+        patterns = []
+        for k, (path, fmt) in enumerate(zip(paths, formats)):
+            pack, _, sentinel = _FORMATS[fmt]
+            value = sentinel + k * (1.5 if fmt == 'f8' else 1)
+            _set(probe, path, value)
+            patterns.append(struct.pack(pack, value))
+        raw = bytes(self._typestore.serialize_cdr(probe, self.msgtype))
+        if len(raw) != self.proto.size:
+            raise FieldError(f'{paths[0]}: could not locate the field in {self.msgtype}')
+        inside = np.zeros(len(raw), dtype=bool)
+        for path, fmt, pattern in zip(paths, formats, patterns):
+            off = raw.find(pattern)
+            if off < 0 or raw.find(pattern, off + 1) >= 0:
                 raise FieldError(f'{path}: could not locate the field in {self.msgtype}')
             self.fields[path] = (off, fmt)
-            mask[off:off + size] = False
-        self._fixed = mask
+            inside[off:off + len(pattern)] = True
+        changed = np.frombuffer(raw, np.uint8) != self.proto
+        if np.any(changed & ~inside):
+            raise FieldError(f'{paths[0]}: could not locate the field in {self.msgtype}')
 
     @classmethod
     def from_raw(cls, typestore, msgtype: str, raw: bytes, paths: Sequence[str]) -> FixedLayout:

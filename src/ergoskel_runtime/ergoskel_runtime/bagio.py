@@ -37,6 +37,7 @@ from .topics import STAMP_FIELDS, TYPESTORE, Topic
 Progress = Callable[[str, float], None]
 LOG = logging.getLogger('ergoskel')
 LIBRARY = 'ergoskel'
+SPARSE = 10  # a stream on under a tenth of the ticks is serialized whole (plan_bag)
 # libyaml where PyYAML has it: the pure-Python parser and emitter take tens of ms per bag.
 YAML_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
 _DUMPER = getattr(yaml, 'CSafeDumper', yaml.SafeDumper)
@@ -259,7 +260,8 @@ class BagPlan:
 def plan_bag(path: Path, stamps: np.ndarray,
              streams: Sequence[tuple[Topic, dict, np.ndarray | None]],
              extras: Sequence[tuple[str, str, int, object]] = ()) -> BagPlan:
-    """The bag :func:`write_bag` writes at ``path``, laid out."""
+    """The bag :func:`write_bag` writes at ``path``, laid out. A stream on a mask may give
+    its columns over every tick or over the ticks its mask keeps."""
     path = Path(path)
     stamps = np.asarray(stamps, np.int64)
     n = stamps.size
@@ -277,10 +279,14 @@ def plan_bag(path: Path, stamps: np.ndarray,
         cols = {}
         for sec_path, nsec_path in topic.stamps:
             cols.update({sec_path: sec[keep], nsec_path: nsec[keep]})
-        cols.update({topic.fields[s]: np.asarray(v, dtype=float)[keep]
-                     for s, v in signals.items()})
-        channels.append(_channel(topic.name, topic.msgtype, stamps[keep],
-                                 tick[keep] * slots + k, layout, cols))
+        picked = n if mask is None else int(np.count_nonzero(keep))
+        cols.update({topic.fields[s]: np.asarray(v, dtype=float)[keep] if len(v) != picked
+                     else np.asarray(v, dtype=float) for s, v in signals.items()})
+        channel = _channel(topic.name, topic.msgtype, stamps[keep], tick[keep] * slots + k,
+                           layout, cols)
+        if picked * SPARSE < n:  # few messages: serialized whole here, copied into chunks
+            channel.rows, channel.columns = layout.encode(cols), None
+        channels.append(channel)
     # The tick an extra is written at: the first whose stamp, or an earlier one's, reaches it.
     reached = np.maximum.accumulate(stamps) if n else stamps
     by_topic: dict[str, list] = {}

@@ -117,7 +117,10 @@ class ChannelOut:
     ``log_time_ns`` is also each message's publish time; ``order`` is a key
     per message giving its place in the file (smaller first, unique overall).
     ``layout`` (a :class:`.codec.FixedLayout`: ``size`` bytes a message, and
-    ``put``) serializes ``columns`` where the messages go.
+    ``put``) serializes ``columns`` where the messages go; or, given ``rows`` (the
+    messages already serialized in that layout, one per row of a uint8 array), each
+    chunk copies its messages' rows in one step: for a channel of few messages with
+    many fields, which would otherwise cost a numpy step per field in every chunk.
     """
 
     topic: str
@@ -131,6 +134,7 @@ class ChannelOut:
     layout: FixedLayout | None = None
     columns: dict[str, np.ndarray] | None = None
     raws: Sequence[bytes] | None = None
+    rows: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.log_time_ns.size)
@@ -155,7 +159,11 @@ def _put_messages(buf: np.ndarray, at: np.ndarray, cid: int, ch: ChannelOut,
     log_ns = ch.log_time_ns[pick]
     every_byte(buf, '<u8')[at + 15] = log_ns
     every_byte(buf, '<u8')[at + 23] = log_ns
-    ch.layout.put(buf, at + MESSAGE_HEAD, ch.columns, pick)
+    if ch.rows is not None:
+        size = ch.layout.size
+        every_byte(buf, f'V{size}')[at + MESSAGE_HEAD] = ch.rows.view(f'V{size}')[pick, 0]
+    else:
+        ch.layout.put(buf, at + MESSAGE_HEAD, ch.columns, pick)
 
 
 @dataclasses.dataclass

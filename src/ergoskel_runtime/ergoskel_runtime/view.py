@@ -74,21 +74,11 @@ def view_streams(sig: dict, drawing: dict) -> tuple[list, list]:
         markers.update({f'{name}.{c}': v for c, v in zip('rgba', m['rgba'])})
         for j, point in enumerate(m['points']):
             markers.update({f'{name}.p{j}{a}': v for a, v in zip('xyz', point)})
-    streams = [(T.TF, _full(tf, mask), mask), (T.VIEW_MARKERS, _full(markers, mask), mask)]
+    streams = [(T.TF, tf, mask), (T.VIEW_MARKERS, markers, mask)]  # columns: the view ticks'
     t0 = int(sig['stamp_ns'][0]) if sig['stamp_ns'].size else 0
     extras = [(T.TF_STATIC_TOPIC, T.TF_MESSAGE, t0, static_message(sk, t0)),
               (T.ROBOT_DESCRIPTION_TOPIC, T.STRING, t0, _T[T.STRING](robot_description(sk)))]
     return streams, extras
-
-
-def _full(columns: dict, mask: np.ndarray) -> dict:
-    """Columns over the view ticks spread to every tick (plan_bag keeps the masked ones)."""
-    out = {}
-    for name, values in columns.items():
-        full = np.zeros(mask.size)
-        full[mask] = values
-        out[name] = full
-    return out
 
 
 def static_message(sk: Skeleton, stamp_ns: int):

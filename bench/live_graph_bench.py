@@ -12,10 +12,10 @@ Measures, side by side in this one run, for each layout of the launch file
   and on SingleThreadedExecutor (``single``);
 * ``graph``: the ergoskel graph as the launch file starts it (``ros2 run``, each
   process on ``make_executor``'s executor, ``ERGOSKEL_EXECUTOR`` set to each in turn);
-* ``graph, composed, events, dds``: the seven nodes in one process on EventsExecutor
+* ``graph, composed, events, dds``: the eight nodes in one process on EventsExecutor
   without ``LocalDelivery``, every stream over DDS: what in-process delivery is for;
 
-and then each node's per-message cost: the seven nodes composed in this one process
+and then each node's per-message cost: the eight nodes composed in this one process
 fed the bag's samples as fast as they go, the time spent in each node's callbacks per
 sample (its Python, with the stage math and the publishes; the DDS take of an input
 from another process comes on top, in the CPU column above), the median of five rounds
@@ -62,7 +62,7 @@ REPO = Path(__file__).resolve().parents[1]
 GRAPH = (('ergoskel_sensing', 'insole'), ('ergoskel_sensing', 'cop'),
          ('ergoskel_estimation', 'hd'), ('ergoskel_estimation', 'required_torque'),
          ('ergoskel_control', 'pid'), ('ergoskel_control', 'safety'),
-         ('ergoskel_motor_sim', 'motor'))
+         ('ergoskel_motor_sim', 'motor'), ('ergoskel_view', 'view'))
 # The launch file's layouts: the graph's processes (package, executable), and the chain's
 # relays grouped alike.
 GRAPH_LAYOUTS = {'processes': GRAPH,
@@ -74,9 +74,11 @@ CHAIN_LAYOUTS = {'processes': ((0,), (1,), (2,), (3,), (4,)), 'split': ((0, 1, 2
 # topics: a process takes a topic from DDS once for all its nodes (LocalDelivery), so
 # the source waits for one subscriber per process that has such a node.
 LAYOUT_NODES = {'processes': tuple((exe,) for _, exe in GRAPH),
-                'split': (('insole', 'cop', 'hd', 'required_torque'), ('pid', 'safety', 'motor')),
+                'split': (('insole', 'cop', 'hd', 'required_torque', 'view'),
+                          ('pid', 'safety', 'motor')),
                 'composed': (tuple(exe for _, exe in GRAPH),)}
-SOURCE_TAKERS = (('insole', 'safety'), ('hd', 'required_torque', 'safety'))  # voltage, joints
+# voltage, joints
+SOURCE_TAKERS = (('insole', 'safety'), ('hd', 'required_torque', 'safety', 'view'))
 CHAIN = 5  # relays
 PERIOD_NS = 1_000_000
 EXECUTORS = ('events', 'single')
@@ -162,7 +164,7 @@ def chain_relays(relays):
 
 def source_subscribers(layout: str, dds: bool) -> tuple[int, int]:
     """DDS subscribers of the insole voltage and the joint states in ``layout`` (``dds``:
-    the seven nodes in one process without LocalDelivery, each subscribed itself)."""
+    the eight nodes in one process without LocalDelivery, each subscribed itself)."""
     groups = LAYOUT_NODES['processes' if dds else layout]
     return tuple(sum(any(n in g for n in takers) for g in groups) for takers in SOURCE_TAKERS)
 
@@ -214,7 +216,7 @@ def bag_messages(bag: Path):
 
 
 def graph_nodes():
-    """The seven stage nodes, made in this process (for the dds and the cost roles)."""
+    """The eight nodes, made in this process (for the dds and the cost roles)."""
     from ergoskel_bringup.graph import STAGES
     return [cls() for cls in STAGES]
 
@@ -280,7 +282,7 @@ def run_role(args) -> None:
 
 
 def node_cost(args, warm: int = 1000, rounds: int = 5, samples: int = 1000) -> dict:
-    """µs per sample spent in each node's callbacks, the seven composed in this process and
+    """µs per sample spent in each node's callbacks, the eight composed in this process and
     fed the bag's samples as fast as they go (no DDS between them): the median over
     ``rounds`` rounds of ``samples``, after ``warm`` samples (caches, the lift engaging),
     so that another process's burst on a shared machine moves one round, not the figure."""

@@ -168,9 +168,10 @@ def _output_if_free(k: int) -> bytes | tuple | BuiltChunk | None:
 
 class _Outputs:
     """The figures and the bag's chunks of a run, made by two processes that meet in the
-    middle: a process forked now takes the tasks from the first (the first figure, then
-    the chunks in order), this one from the last (the other figures, then the chunks from
-    the end), each taking the next not yet taken.
+    middle: a process forked now takes the tasks from the first (the first, third, ...
+    figure, then the chunks in order), this one from the last (the second, fourth, ...
+    figure, then the chunks from the end), each taking the next not yet taken. Figures
+    alternate so that neither side starts with all of the indivisible work.
 
     A short trial's figures cost more than its bag, a long one's less; either way the
     two processes finish together, on two cores, without guessing what each costs.
@@ -184,7 +185,7 @@ class _Outputs:
         self._sig, self._bag, self._figures = sig, bag, figures
         chunks = [('chunk', j) for j in range(bag.mcap.chunk_count)]
         tasks = [('figure', k) for k in range(len(figures))]
-        self._tasks = tasks[:1] + chunks + tasks[1:]
+        self._tasks = tasks[0::2] + chunks + tasks[1::2][::-1]
         self._futures, self._pool = [], None
         if not tasks or 'fork' not in multiprocessing.get_all_start_methods():
             return
@@ -230,8 +231,8 @@ class _Outputs:
         if progress is not None:
             progress('write', 1.0)
         chunks = [done[k] for k, (kind, _) in enumerate(self._tasks) if kind == 'chunk']
-        pngs = {self._figures[i][0]: done[k] for k, (kind, i) in enumerate(self._tasks)
-                if kind == 'figure'}   # the tasks hold the figures in their order
+        made = {i: done[k] for k, (kind, i) in enumerate(self._tasks) if kind == 'figure'}
+        pngs = {self._figures[i][0]: made[i] for i in sorted(made)}  # in the figures' order
         return chunks, pngs
 
 

@@ -345,13 +345,14 @@ def lift_strip_figure(sig: dict, path: Path) -> Path:
     instants = key_instants(sig)
     colour = {spec.name: spec.rgb for spec in MARKERS}
     top = sk.knee_height_m + sk.thigh_m + sk.trunk_m + sk.head_m
-    fig, ax = plt.subplots(figsize=(12, 3.4))
+    fig, ax = plt.subplots(figsize=(10.5, 3.0))
     body, arms, hd_lines, patches = [], [], [], []
     for n, (label, k) in enumerate(instants):
         dx = n * STRIP_STEP_M
         if k is None:
-            ax.text(dx + 0.2, top + 0.05, f'{label}: none', ha='center', fontsize=9)
+            ax.text(dx + 0.2, top + 0.05, f'{label}: none', ha='center', fontsize=8)
             continue
+        # One text an instant: text is most of what this figure costs.
         x = {f: dx + at[f][k, 0] for f in _STRIP_FRAMES}   # world x forward, z up: side on
         z = {f: at[f][k, 2] for f in _STRIP_FRAMES}
         for chain, into in ((('right_foot', 'right_shank', 'pelvis', C.L5S1_FRAME), body),
@@ -380,9 +381,8 @@ def lift_strip_figure(sig: dict, path: Path) -> Path:
                                    theta1=90.0 - max(span, 0.0), theta2=90.0 - min(span, 0.0),
                                    color=colour[name], lw=2))
         tau_1 = marks['required_torque']['points'][1][0][k] / per_nm
-        ax.text(dx + 0.2, top + 0.05, f'{label}, {t[k]:.2f} s', ha='center', fontsize=9)
-        ax.text(dx + 0.2, -0.12, f'tau_1 {tau_1:.0f} N.m, load {held_kg:.1f} kg',
-                ha='center', fontsize=8)
+        ax.text(dx + 0.2, top + 0.05, f'{label}, {t[k]:.2f} s\ntau_1 {tau_1:.0f} N.m, '
+                f'load {held_kg:.1f} kg', ha='center', fontsize=8)
     ax.add_collection(LineCollection(body, colors='0.3', linewidths=2.5))
     ax.add_collection(LineCollection(arms, colors='0.5', linewidths=2))
     ax.add_collection(LineCollection(hd_lines, colors=[colour['hd']], linewidths=1.5,
@@ -390,16 +390,13 @@ def lift_strip_figure(sig: dict, path: Path) -> Path:
     ax.add_collection(PatchCollection(patches, match_original=True))
     ax.plot([-0.3, (len(instants) - 1) * STRIP_STEP_M + 0.7], [0.0, 0.0], color='0.7', lw=1)
     ax.set_xlim(-0.6, max(len(instants), 1) * STRIP_STEP_M - 0.6)
-    ax.set_ylim(-0.2, top + 0.2)
+    ax.set_ylim(-0.1, top + 0.3)
     ax.set_aspect('equal')
     ax.set_axis_off()
-    handles = [plt.Line2D([], [], color=colour[n], lw=2, label=lbl) for n, lbl in (
-        ('required_torque', 'required tau_1'), ('spring_torque', 'spring tau_2'),
-        ('motor_torque', 'motor delivered'), ('hd', 'HD'), ('load', 'load'))]
-    fig.legend(handles=handles, loc='lower center', ncol=5, fontsize=8, frameon=False)
-    fig.suptitle('The lift at its key instants (the view\'s frames and markers, side on; '
-                 'arc length follows the hip torque)', fontsize=10)
-    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.08, top=0.9)
+    fig.suptitle('The lift at its key instants, from /tf and /view/markers\narcs at the hip, '
+                 'as long as the torque: required tau_1 (red), spring (green), motor '
+                 '(blue); dotted: HD; box: the estimated load', fontsize=8)
+    fig.subplots_adjust(left=0.0, right=1.0, bottom=0.0, top=0.86)
     save_png(fig, path)
     return path
 

@@ -395,7 +395,7 @@ def lift_strip_figure(sig: dict, path: Path) -> Path:
     ax.set_axis_off()
     fig.suptitle('The lift at its key instants, from /tf and /view/markers\narcs at the hip, '
                  'as long as the torque: required tau_1 (red), spring (green), motor '
-                 '(blue); dotted: HD; box: the estimated load', fontsize=8)
+                 'setpoint (blue); dotted: HD; box: the estimated load', fontsize=8)
     fig.subplots_adjust(left=0.0, right=1.0, bottom=0.0, top=0.86)
     save_png(fig, path)
     return path

@@ -45,14 +45,14 @@ def view_drawing(sig: dict, params) -> dict:
     mask = view_mask(sig, params.view.publish_period_s)
     pick = {k: np.asarray(sig[k])[mask] for k in (
         'torso_flexion_rad', 'hip_flexion_rad', 'hd_m', 'cop_m', 'load_kg', 'body_torque_nm',
-        'spring_torque_nm', 'joint_torque_nm', 'stamp_ns')}
+        'spring_torque_nm', 'command_torque_nm', 'stamp_ns')}
     moving = moving_transforms(pick['torso_flexion_rad'], pick['hip_flexion_rad'],
                                pick['hd_m'], sk)
     markers = marker_values(
         sk, params.view, torso_rad=pick['torso_flexion_rad'], hip_rad=pick['hip_flexion_rad'],
         hd_m=pick['hd_m'], cop_m=pick['cop_m'], load_kg=pick['load_kg'],
         required_nm=pick['body_torque_nm'], spring_nm=pick['spring_torque_nm'],
-        motor_nm=pick['joint_torque_nm'], level=level_at(pick['stamp_ns'],
+        motor_nm=pick['command_torque_nm'], level=level_at(pick['stamp_ns'],
                                                          sig['safety_events']))
     return {'mask': mask, 'skeleton': sk, 'params': params.view, 'moving': moving,
             'markers': markers}

@@ -13,7 +13,8 @@ replay writes in bulk and the view node puts into its messages:
 * ``required_torque``, ``spring_torque``, ``motor_torque``: arrows along the hip
   unit's axis (X, the wearer's right), ``torque_arrow_m_per_nm`` long per N.m,
   pointing right for an extending torque (the right-hand rule): tau_1, the
-  spring's tau_2 and the torque the motor delivers;
+  spring's tau_2 and the motor's setpoint tau* (on the sample grid, as the
+  others: what the motor delivers also has the supervisor's watchdog ticks);
 * ``supervisor``: a sphere on the hip unit, green while the supervisor lets the
   command through, amber while it ramps or warns, red once tripped.
 """

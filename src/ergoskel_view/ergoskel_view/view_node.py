@@ -4,11 +4,13 @@
     /estimation/hd, /insole/right/cop,      ├─> /tf_static (TFMessage, latched)
     /estimation/load, /estimation/          │   /tf (TFMessage: the moving frames)
       required_torque, /control/            │   /view/markers (MarkerArray)
-      spring_torque, /motor/joint_state  ───┘
+      spring_torque, /control/torque_command┘
     /diagnostics (the supervisor's level)
 
 One drawing per ``publish_period_s`` of sample time (the first sample of each),
-from the same numbers as the replay's bag (ergoskel_runtime.view). The wearer
+from the same numbers as the replay's bag (ergoskel_runtime.view). Each input
+keeps only the samples drawn, before any join: the node sees every sample of
+seven 1 kHz streams and draws one in twenty. The wearer
 (mass, stature, segment fractions) is the one the estimate models: this node asks
 the required_torque node for its parameters, draws nothing until it has them, and
 follows their changes on /parameter_events.
@@ -68,9 +70,14 @@ class ViewNode(Node):
                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.create_subscription(ParameterEvent, '/parameter_events', self.on_parameter_event,
                                  qos_profile_parameter_events)
+        self.last_seen = {}  # input -> stamp of its last message
         def take(key, value_of):
-            return lambda msgs: [self.draw(self.joiner.add(key, stamp_ns(m), value_of(m)))
-                                 for m in msgs]
+            def on_messages(msgs):
+                for m in msgs:
+                    t = stamp_ns(m)
+                    if self.drawn(key, t):
+                        self.draw(self.joiner.add(key, t, value_of(m)))
+            return on_messages
         subscribe(self, PointStamped, C.HD, take('hd', lambda m: m.point.y))
         subscribe(self, PointStamped, C.INSOLE_COP, take('cop', lambda m: m.point.x))
         subscribe(self, Vector3Stamped, C.LOAD, take('load', lambda m: m.vector.x))
@@ -78,7 +85,8 @@ class ViewNode(Node):
                   take('required', lambda m: m.wrench.torque.x))
         subscribe(self, WrenchStamped, C.SPRING_TORQUE,
                   take('spring', lambda m: m.wrench.torque.x))
-        subscribe(self, JointState, C.MOTOR_JOINT, take('motor', lambda m: m.effort[0]))
+        subscribe(self, WrenchStamped, C.TORQUE_COMMAND,
+                  take('motor', lambda m: m.wrench.torque.x))
         subscribe(self, JointState, C.JOINT_STATES,
                   take('angles', lambda m: joint_values(m, C.DEVICE_JOINTS)[0]))
         self.create_subscription(DiagnosticArray, C.DIAGNOSTICS, self.on_diagnostics,
@@ -131,6 +139,13 @@ class ViewNode(Node):
             if status.name == C.SAFETY_STATUS_NAME:
                 self.level = int.from_bytes(status.level, 'little') \
                     if isinstance(status.level, bytes) else int(status.level)
+
+    def drawn(self, key: str, t: int) -> bool:
+        """Whether sample ``t`` of input ``key`` is one the view draws: the first of its
+        period on that input (every input carries every sample, so all agree)."""
+        period_ns = int(round(self.params.config.publish_period_s * 1e9))
+        last, self.last_seen[key] = self.last_seen.get(key), t
+        return last is None or t // period_ns > last // period_ns
 
     def draw(self, samples) -> None:
         period_ns = int(round(self.params.config.publish_period_s * 1e9))

@@ -45,8 +45,7 @@ def _sample(probe, t, torso, hip, hd, load_kg, tau):
     probe.publish(C.LOAD, vector(t, C.L5S1_FRAME, x=load_kg))
     probe.publish(C.REQUIRED_TORQUE, wrench(t, C.HIP_FRAME, torque_x=tau))
     probe.publish(C.SPRING_TORQUE, wrench(t, C.HIP_FRAME, torque_x=0.4 * tau))
-    probe.publish(C.MOTOR_JOINT, joint_state(t, C.HIP_FRAME, (C.MOTOR_JOINT_NAME,), [hip],
-                                             [0.0], [0.5 * tau]))
+    probe.publish(C.TORQUE_COMMAND, wrench(t, C.HIP_FRAME, torque_x=0.5 * tau))
 
 
 def test_view_node_draws_the_first_sample_of_each_period(ros):
@@ -54,7 +53,7 @@ def test_view_node_draws_the_first_sample_of_each_period(ros):
     probe = Probe(ViewNode(), {C.TF: TFMessage, C.VIEW_MARKERS: MarkerArray},
                   {C.JOINT_STATES: JointState, C.HD: PointStamped, C.INSOLE_COP: PointStamped,
                    C.LOAD: Vector3Stamped, C.REQUIRED_TORQUE: WrenchStamped,
-                   C.SPRING_TORQUE: WrenchStamped, C.MOTOR_JOINT: JointState})
+                   C.SPRING_TORQUE: WrenchStamped, C.TORQUE_COMMAND: WrenchStamped})
     latched = []
     probe.probe.create_subscription(
         String, C.ROBOT_DESCRIPTION, latched.append,

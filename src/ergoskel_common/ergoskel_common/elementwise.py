@@ -101,3 +101,17 @@ def cos(x):
     if isinstance(x, float):
         return math.cos(x) if x - x == 0.0 else math.nan
     return np.cos(x)
+
+
+def arctan2(y, x):
+    """``np.arctan2``."""
+    if isinstance(y, float) and isinstance(x, float):
+        return math.atan2(y, x)
+    return np.arctan2(y, x)
+
+
+def hypot(a, b):
+    """``np.hypot``."""
+    if isinstance(a, float) and isinstance(b, float):
+        return math.hypot(a, b)
+    return np.hypot(a, b)

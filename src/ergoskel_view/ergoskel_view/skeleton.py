@@ -31,6 +31,7 @@ import math
 import numpy as np
 
 from ergoskel_common import contract as C
+from ergoskel_common import elementwise as E
 from ergoskel_estimation.dynamics import posture_m
 from ergoskel_estimation.required_torque import TorqueParams
 
@@ -131,13 +132,13 @@ def joint_values(torso_rad, hip_rad, hd_m, sk: Skeleton) -> dict:
     the shoulder to the hand the model places HD ahead of L5/S1, an arm's length below
     the shoulder, stretching (``reach``) where that is further than its length.
     """
-    th, hip, hd = (np.asarray(x, dtype=float) for x in (torso_rad, hip_rad, hd_m))
+    th, hip, hd = E.values(torso_rad), E.values(hip_rad), E.values(hd_m)
     k = sk.p.pelvis_rotation_ratio
     thigh = hip - th
     pose = posture_m(th, thigh, hd, sk.p)
     ahead = pose['hand'][0] - pose['shoulder'][0]   # the hand ahead of the shoulder
-    swing = th + np.arctan2(ahead, sk.arm_m)
-    reach = np.hypot(ahead, sk.arm_m) - sk.arm_m
+    swing = th + E.arctan2(ahead, sk.arm_m)
+    reach = E.hypot(ahead, sk.arm_m) - sk.arm_m
     out = {'lumbar': (1.0 - k) * th, 'pelvis_tilt': k * th}
     for side in ('right', 'left'):
         out.update({f'{side}_hip': thigh + k * th, f'{side}_knee': thigh,
@@ -147,9 +148,9 @@ def joint_values(torso_rad, hip_rad, hd_m, sk: Skeleton) -> dict:
 
 
 def _quat_y(angle) -> tuple:
-    half = 0.5 * np.asarray(angle, dtype=float)
-    z = np.zeros_like(half)
-    return (z, np.sin(half), z, np.cos(half))
+    half = 0.5 * angle
+    zero = 0.0 if isinstance(half, float) else np.zeros_like(half)
+    return (zero, E.sin(half), zero, E.cos(half))
 
 
 # The moving frames, in the order /tf carries them: (parent, child).
@@ -168,15 +169,15 @@ def moving_transforms(torso_rad, hip_rad, hd_m, sk: Skeleton) -> dict:
     """child -> (translation (x, y, z), quaternion (x, y, z, w)) of each frame of
     :data:`MOVING` in its parent, arrays over the samples given."""
     q = joint_values(torso_rad, hip_rad, hd_m, sk)
-    th = np.asarray(torso_rad, dtype=float)
-    zero = np.zeros_like(th)
+    th = E.values(torso_rad)
+    zero = 0.0 if isinstance(th, float) else np.zeros_like(th)   # like the angles
     hip_x, hip_z = q['pelvis']
     base_x, base_z = sk.trunk_base_m
     l5_x, l5_z = sk.l5s1_m
     half_hips, half_shoulders = 0.5 * sk.hip_width_m, 0.5 * sk.shoulder_width_m
 
-    def at(x, y, z):
-        return tuple(np.broadcast_to(np.asarray(v, dtype=float), th.shape) for v in (x, y, z))
+    def at(x, y, z):  # a translation, each coordinate a float or an array like the angles
+        return (x + zero, y + zero, z + zero)
 
     out = {'pelvis': (at(hip_x, zero, sk.knee_height_m + hip_z), _quat_y(q['pelvis_tilt'])),
            'trunk': (at(base_x, 0.0, base_z), _quat_y(q['lumbar']))}
@@ -192,9 +193,8 @@ def moving_transforms(torso_rad, hip_rad, hd_m, sk: Skeleton) -> dict:
     half = -0.5 * q['pelvis_tilt']
     c, s = math.cos(-0.25 * math.pi), math.sin(-0.25 * math.pi)  # the yaw of -90 deg, halved
     # q_y(-tilt) * q_z(-90 deg): undo the pelvis's tilt, then turn X to the right
-    out[C.L5S1_FRAME] = (at(l5_x, 0.0, l5_z),
-                         (np.sin(half) * s, np.sin(half) * c, np.cos(half) * s,
-                          np.cos(half) * c))
+    sh, ch = E.sin(half), E.cos(half)
+    out[C.L5S1_FRAME] = (at(l5_x, 0.0, l5_z), (sh * s, sh * c, ch * s, ch * c))
     return out
 
 

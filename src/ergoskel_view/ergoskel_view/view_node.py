@@ -65,6 +65,7 @@ class ViewNode(Node):
         self.static_tf = StaticTransformBroadcaster(self)
         self.tf = TransformBroadcaster(self)
         self.markers_pub = self.create_publisher(MarkerArray, C.VIEW_MARKERS, DRAWING_QOS)
+        self.transforms, self.drawing = _transforms(), _drawing()
         # A steady timer: on a bag's clock, time stands still until the bag plays.
         self.ask_timer = self.create_timer(ASK_EVERY_S, self.ask_wearer,
                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -157,35 +158,49 @@ class ViewNode(Node):
             self.last_period = t // period_ns
             hip, torso = s['angles']
             moving = moving_transforms(torso, hip, s['hd'], self.skeleton)
-            transforms = []
-            for parent, child in MOVING:
+            stamp = header(t, '').stamp
+            for tf, (_, child) in zip(self.transforms, MOVING):
                 (x, y, z), (qx, qy, qz, qw) = moving[child]
-                tf = TransformStamped(header=header(t, parent), child_frame_id=child)
-                tf.transform.translation.x, tf.transform.translation.y = float(x), float(y)
-                tf.transform.translation.z = float(z)
-                r = tf.transform.rotation
+                tf.header.stamp = stamp
+                v, r = tf.transform.translation, tf.transform.rotation
+                v.x, v.y, v.z = float(x), float(y), float(z)
                 r.x, r.y, r.z, r.w = float(qx), float(qy), float(qz), float(qw)
-                transforms.append(tf)
-            self.tf.sendTransform(transforms)
-            self.markers_pub.publish(self.markers(t, torso, hip, s))
+            self.tf.sendTransform(self.transforms)
+            self.markers_pub.publish(self.markers(stamp, torso, hip, s))
 
-    def markers(self, t: int, torso: float, hip: float, s: dict) -> MarkerArray:
+    def markers(self, stamp, torso: float, hip: float, s: dict) -> MarkerArray:
         values = marker_values(self.skeleton, self.params.config, torso_rad=torso, hip_rad=hip,
                                hd_m=s['hd'], cop_m=s['cop'], load_kg=s['load'],
                                required_nm=s['required'], spring_nm=s['spring'],
                                motor_nm=s['motor'], level=self.level)
-        out = MarkerArray()
-        for k, spec in enumerate(MARKERS):
+        for m, spec in zip(self.drawing.markers, MARKERS):
             v = values[spec.name]
-            m = Marker(header=header(t, spec.frame), ns=NAMESPACE, id=k, type=spec.kind,
-                       action=Marker.ADD)
-            m.pose.orientation.w = 1.0
+            m.header.stamp = stamp
             m.pose.position.x, m.pose.position.y, m.pose.position.z = map(float, v['position'])
             m.scale.x, m.scale.y, m.scale.z = map(float, v['scale'])
             m.color.r, m.color.g, m.color.b, m.color.a = map(float, v['rgba'])
-            m.points = [Point(x=float(x), y=float(y), z=float(z)) for x, y, z in v['points']]
-            out.markers.append(m)
-        return out
+            for point, (x, y, z) in zip(m.points, v['points']):
+                point.x, point.y, point.z = float(x), float(y), float(z)
+        return self.drawing
+
+
+def _transforms() -> list:
+    """The moving frames' TransformStamped, made once and refilled: rosidl's constructors
+    cost more than the drawing's arithmetic."""
+    return [TransformStamped(header=header(0, parent), child_frame_id=child)
+            for parent, child in MOVING]
+
+
+def _drawing() -> MarkerArray:
+    """The markers of :data:`MARKERS`, made once and refilled (their numbers change only)."""
+    out = MarkerArray()
+    for k, spec in enumerate(MARKERS):
+        m = Marker(header=header(0, spec.frame), ns=NAMESPACE, id=k, type=spec.kind,
+                   action=Marker.ADD)
+        m.pose.orientation.w = 1.0
+        m.points = [Point() for _ in range(spec.points)]
+        out.markers.append(m)
+    return out
 
 
 def main(args=None):

@@ -313,7 +313,7 @@ def key_instants(sig: dict) -> list[tuple[str, int | None]]:
         return []
     peak = int(np.argmax(tau))
     lifted = np.nonzero(state > 0)[0]
-    upright = np.nonzero(theta[peak:] < np.radians(5.0))[0]
+    upright = np.nonzero(theta[peak:] < sig['view']['skeleton'].p.engage_start_rad)[0]
     return [('start', 0), ('deepest bend', int(np.argmax(theta))),
             ('lift-off', int(lifted[0]) if lifted.size else None),
             ('peak moment', peak),

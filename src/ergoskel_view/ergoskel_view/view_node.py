@@ -54,7 +54,8 @@ class ViewNode(Node):
 
     def __init__(self):
         super().__init__('view')
-        self.params = StageParameters(self, ViewParams)
+        self.params = StageParameters(self, ViewParams, on_change=self.on_params)
+        self.on_params(self.params.config)
         self.wearer, self.skeleton, self.asked = None, None, None
         self.wearer_names = [i.name for i in infos(TorqueParams)]
         self.wearer_client = AsyncParameterClient(self, WEARER_NODE)
@@ -141,15 +142,17 @@ class ViewNode(Node):
                 self.level = int.from_bytes(status.level, 'little') \
                     if isinstance(status.level, bytes) else int(status.level)
 
+    def on_params(self, params: ViewParams) -> None:
+        self.period_ns = int(round(params.publish_period_s * 1e9))  # read on every message
+
     def drawn(self, key: str, t: int) -> bool:
         """Whether sample ``t`` of input ``key`` is one the view draws: the first of its
         period on that input (every input carries every sample, so all agree)."""
-        period_ns = int(round(self.params.config.publish_period_s * 1e9))
         last, self.last_seen[key] = self.last_seen.get(key), t
-        return last is None or t // period_ns > last // period_ns
+        return last is None or t // self.period_ns > last // self.period_ns
 
     def draw(self, samples) -> None:
-        period_ns = int(round(self.params.config.publish_period_s * 1e9))
+        period_ns = self.period_ns
         for t, s in samples:
             if self.skeleton is None:  # the wearer not known yet: nothing to draw with
                 continue

@@ -15,6 +15,7 @@ process of their own, so that a crash or stall of the estimation stages
 leaves the supervisor running, and its watchdog then ramps the motor to zero.
 """
 
+from ergoskel_common import contract as C
 from ergoskel_common.ros_spin import spin
 from ergoskel_control.pid_node import PidNode
 from ergoskel_control.safety_node import SafetyNode
@@ -25,10 +26,14 @@ from ergoskel_sensing.cop_node import CopNode
 from ergoskel_sensing.insole_node import InsoleNode
 from ergoskel_view.view_node import ViewNode
 
-# The view draws what estimation computes; it stays out of the loop's process.
-ESTIMATION = (InsoleNode, CopNode, HdNode, RequiredTorqueNode, ViewNode)
-LOOP = (PidNode, SafetyNode, MotorNode)
-STAGES = ESTIMATION + LOOP
+CLASSES = {'insole': InsoleNode, 'cop': CopNode, 'hd': HdNode,
+           'required_torque': RequiredTorqueNode, 'view': ViewNode, 'pid': PidNode,
+           'safety': SafetyNode, 'motor': MotorNode}
+# The processes of the contract's layouts (the view draws what estimation computes; it
+# stays out of the loop's process).
+STAGES = tuple(CLASSES[n] for n in C.LAYOUTS['composed']['graph'])
+ESTIMATION = tuple(CLASSES[n] for n in C.LAYOUTS['split']['estimation'])
+LOOP = tuple(CLASSES[n] for n in C.LAYOUTS['split']['loop'])
 
 
 def main(args=None):

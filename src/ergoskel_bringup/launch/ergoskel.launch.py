@@ -33,21 +33,25 @@ from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, Pyth
 from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
-NODES = (('ergoskel_sensing', 'insole'), ('ergoskel_sensing', 'cop'),
-         ('ergoskel_estimation', 'hd'), ('ergoskel_estimation', 'required_torque'),
-         ('ergoskel_control', 'pid'), ('ergoskel_control', 'safety'),
-         ('ergoskel_motor_sim', 'motor'), ('ergoskel_view', 'view'))
+from ergoskel_common import contract as C
+
 OUTPUTS = ('/insole/right/forces', '/insole/right/cop', '/insole/right/load', '/estimation/hd',
            '/estimation/required_torque', '/control/spring_torque', '/control/torque_command',
            '/control/current_command', '/safety/motor_command', '/motor/joint_state',
            '/motor/electrical', '/estimation/bcf', '/estimation/bcf_assisted', '/estimation/load',
            '/diagnostics', '/robot_description', '/tf', '/tf_static', '/view/markers')
-# executables of each layout: (package, executable, node name or None for a composed process)
-LAYOUTS = {
-    'composed': (('ergoskel_bringup', 'graph', None),),
-    'split': (('ergoskel_bringup', 'estimation', None), ('ergoskel_bringup', 'loop', None)),
-    'processes': tuple((pkg, exe, exe) for pkg, exe in NODES),
-}
+
+
+def _process(name, nodes):
+    """(package, executable, node name or None for a composed process) of a contract process."""
+    if nodes == (name,):
+        return C.NODES[name].package, name, name
+    return 'ergoskel_bringup', name, None
+
+
+# executables of each layout (ergoskel_common.contract.LAYOUTS)
+LAYOUTS = {layout: tuple(_process(*p) for p in processes.items())
+           for layout, processes in C.LAYOUTS.items()}
 INPUTS = ('/insole/right/voltage', '/exo/joint_states')  # what the graph takes from a bag
 CLOCK_STEP_S = 0.002  # of bag time between two /clock ticks of a played bag
 

@@ -12,16 +12,17 @@ rclpy = pytest.importorskip(
     'rclpy', reason='rclpy (ROS 2 Jazzy) is not installed here: these tests need the real rclpy')
 
 from graph_harness import params_file_for_tests  # noqa: E402
+from ergoskel_common import contract as C  # noqa: E402
 
-STAGES = {'insole': 'ergoskel_sensing', 'cop': 'ergoskel_sensing', 'hd': 'ergoskel_estimation',
-          'required_torque': 'ergoskel_estimation', 'pid': 'ergoskel_control',
-          'safety': 'ergoskel_control', 'motor': 'ergoskel_motor_sim', 'view': 'ergoskel_view'}
-# (package, executable) started together -> the nodes they bring up between them
-ROUNDS = (
-    (tuple((pkg, node) for node, pkg in STAGES.items()), set(STAGES)),
-    ((('ergoskel_bringup', 'graph'),), set(STAGES)),
-    ((('ergoskel_bringup', 'estimation'), ('ergoskel_bringup', 'loop')), set(STAGES)),
-)
+
+def _executable(process, nodes):
+    return (C.NODES[process].package, process) if nodes == (process,) \
+        else ('ergoskel_bringup', process)
+
+
+# (package, executable) started together -> the nodes they bring up between them: each layout
+ROUNDS = tuple((tuple(_executable(*p) for p in processes.items()), set(C.NODES))
+               for processes in C.LAYOUTS.values())
 
 
 @pytest.fixture(scope='module')
@@ -35,7 +36,7 @@ def observer():
 
 
 @pytest.mark.parametrize('executables, nodes', ROUNDS,
-                         ids=['eight nodes', 'graph', 'estimation + loop'])
+                         ids=list(C.LAYOUTS))
 def test_executables_start_and_stop_cleanly(observer, executables, nodes):
     def up():
         return nodes & set(observer.get_node_names())

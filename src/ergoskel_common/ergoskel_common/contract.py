@@ -1,8 +1,13 @@
-"""Topic names, frames and field layouts that the nodes, the replay and the bags share.
+"""Topic names, frames and field layouts that the nodes, the replay and the bags share; which
+node publishes, subscribes to, serves and calls what; and which nodes share a process.
 
 The full table, with types and units, is in ``bags/README.md``. This module
 imports nothing from ROS so that the replay and the tests can use it anywhere.
+The SROS2 policy is generated from it (``ergoskel_common.security``), and a test
+under ROS checks every node against :data:`NODES`.
 """
+
+from typing import NamedTuple
 
 MARKERS = ('RSHO', 'RASI', 'RPSI', 'RKNE', 'RANK', 'RFIN', 'RTOE', 'RHEE')
 SENSOR_COUNT = 4
@@ -62,3 +67,61 @@ VIEW_MARKERS = '/view/markers'
 
 # Ground truth a generated trial carries (not an input of the graph).
 TRUTH_L5S1 = '/truth/l5s1_moment'
+
+# What every rclpy node has besides its own (rclpy 7, Jazzy): its log, its parameter events,
+# the clock it follows with use_sim_time, and its parameter and type-description services.
+PARAMETER_EVENTS = '/parameter_events'
+ROSOUT = '/rosout'
+CLOCK = '/clock'
+NODE_SERVICES = tuple('~/' + s for s in (
+    'describe_parameters', 'get_parameter_types', 'get_parameters', 'get_type_description',
+    'list_parameters', 'set_parameters', 'set_parameters_atomically'))
+
+
+class NodeInterfaces(NamedTuple):
+    """What one node of the graph does on the ROS graph, besides every rclpy node's own."""
+
+    package: str
+    publishes: tuple = ()
+    subscribes: tuple = ()
+    serves: tuple = ()   # services it offers
+    calls: tuple = ()    # services it calls
+
+
+NODES = {  # by node name, in the order a composed process makes them
+    'insole': NodeInterfaces('ergoskel_sensing', publishes=(INSOLE_FORCES, INSOLE_LOAD),
+                             subscribes=(INSOLE_VOLTAGE,)),
+    'cop': NodeInterfaces('ergoskel_sensing', publishes=(INSOLE_COP,),
+                          subscribes=(INSOLE_FORCES,)),
+    'hd': NodeInterfaces('ergoskel_estimation', publishes=(HD,),
+                         subscribes=(JOINT_STATES, INSOLE_COP, INSOLE_LOAD)),
+    'required_torque': NodeInterfaces(
+        'ergoskel_estimation',
+        publishes=(REQUIRED_TORQUE, SPRING_TORQUE, TORQUE_COMMAND, BCF, BCF_ASSISTED, LOAD),
+        subscribes=(HD, JOINT_STATES, INSOLE_LOAD, MOTOR_JOINT)),
+    'view': NodeInterfaces(
+        'ergoskel_view', publishes=(ROBOT_DESCRIPTION, TF, TF_STATIC, VIEW_MARKERS),
+        subscribes=(HD, INSOLE_COP, LOAD, REQUIRED_TORQUE, SPRING_TORQUE, TORQUE_COMMAND,
+                    JOINT_STATES, DIAGNOSTICS, PARAMETER_EVENTS),
+        calls=('/required_torque/get_parameters',)),  # the wearer the estimate models
+    # The PID reads the supervisor's command only to track its integrator; the motor obeys it.
+    'pid': NodeInterfaces('ergoskel_control', publishes=(CURRENT_COMMAND,),
+                          subscribes=(SAFETY_COMMAND, MOTOR_JOINT, TORQUE_COMMAND)),
+    'safety': NodeInterfaces(
+        'ergoskel_control', publishes=(SAFETY_COMMAND, DIAGNOSTICS),
+        subscribes=(ESTOP, MOTOR_ELECTRICAL, CURRENT_COMMAND, INSOLE_VOLTAGE, INSOLE_FORCES,
+                    INSOLE_LOAD, INSOLE_COP, JOINT_STATES),
+        serves=(REARM_SERVICE,)),
+    'motor': NodeInterfaces('ergoskel_motor_sim', publishes=(MOTOR_JOINT, MOTOR_ELECTRICAL),
+                            subscribes=(SAFETY_COMMAND,)),
+}
+
+# Which nodes share a process, by layout (the launch file's ``layout:=``) and process: a
+# process of several nodes is an executable of ergoskel_bringup, a node alone its own.
+ESTIMATION_NODES = ('insole', 'cop', 'hd', 'required_torque', 'view')
+LOOP_NODES = ('pid', 'safety', 'motor')
+LAYOUTS = {
+    'composed': {'graph': tuple(NODES)},
+    'split': {'estimation': ESTIMATION_NODES, 'loop': LOOP_NODES},
+    'processes': {name: (name,) for name in NODES},
+}

@@ -13,17 +13,17 @@ keeps only the samples drawn, before any join: the node sees every sample of
 seven 1 kHz streams and draws one in twenty. The wearer
 (mass, stature, segment fractions) is the one the estimate models: this node asks
 the required_torque node for its parameters, draws nothing until it has them, and
-follows their changes on /parameter_events.
+asks again at each change /parameter_events announces.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import ParameterEvent
+from rcl_interfaces.srv import GetParameters
 from geometry_msgs.msg import Point, PointStamped, TransformStamped, Vector3Stamped, \
     WrenchStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
-from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_parameter_events
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
@@ -47,18 +47,21 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
 DRAWING_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 EXACT = ('hd', 'cop', 'load', 'required', 'spring', 'motor')
 WEARER_NODE = '/required_torque'  # whose parameters are the wearer
+WEARER_SERVICE = WEARER_NODE + '/get_parameters'  # the one call the view needs (SROS2)
 ASK_EVERY_S = 0.5                # of wall time, until the wearer node answers
 
 
 class ViewNode(Node):
 
+    NODE_NAME = 'view'  # contract.NODES
+
     def __init__(self):
-        super().__init__('view')
+        super().__init__(self.NODE_NAME)
         self.params = StageParameters(self, ViewParams, on_change=self.on_params)
         self.on_params(self.params.config)
         self.wearer, self.skeleton, self.asked = None, None, None
         self.wearer_names = [i.name for i in infos(TorqueParams)]
-        self.wearer_client = AsyncParameterClient(self, WEARER_NODE)
+        self.wearer_client = self.create_client(GetParameters, WEARER_SERVICE)
         self.joiner = Joiner(exact=EXACT, hold=('angles',))
         self.level = 0           # the supervisor's last diagnostic level
         self.last_period = None  # the sample-time period last drawn
@@ -70,7 +73,7 @@ class ViewNode(Node):
         # A steady timer: on a bag's clock, time stands still until the bag plays.
         self.ask_timer = self.create_timer(ASK_EVERY_S, self.ask_wearer,
                                            clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.create_subscription(ParameterEvent, '/parameter_events', self.on_parameter_event,
+        self.create_subscription(ParameterEvent, C.PARAMETER_EVENTS, self.on_parameter_event,
                                  qos_profile_parameter_events)
         self.last_seen = {}  # input -> stamp of its last message
         def take(key, value_of):
@@ -95,8 +98,9 @@ class ViewNode(Node):
                                  DRAWING_QOS)
 
     def ask_wearer(self) -> None:
-        if self.asked is None and self.wearer_client.services_are_ready():
-            self.asked = self.wearer_client.get_parameters(self.wearer_names)
+        if self.asked is None and self.wearer_client.service_is_ready():
+            self.asked = self.wearer_client.call_async(
+                GetParameters.Request(names=self.wearer_names))
             self.asked.add_done_callback(self.on_wearer_values)
 
     def on_wearer_values(self, future) -> None:
@@ -109,12 +113,15 @@ class ViewNode(Node):
         self.ask_timer.cancel()
 
     def on_parameter_event(self, event: ParameterEvent) -> None:
+        """A change of the wearer: ask required_torque again rather than take the event's
+        values, since any node may publish /parameter_events but only the graph's own
+        enclaves may answer for required_torque (docs/security.md)."""
         if event.node != WEARER_NODE or self.wearer is None:
             return
-        changed = {p.name: plain(parameter_value_to_python(p.value))
-                   for p in event.changed_parameters if p.name in self.wearer_names}
-        if changed:
-            self.set_wearer(changed)
+        if any(p.name in self.wearer_names for p in event.changed_parameters):
+            self.asked = None
+            self.ask_timer.reset()
+            self.ask_wearer()
 
     def set_wearer(self, values: dict) -> None:
         """A new wearer: a new URDF and new fixed frames, published latched."""

@@ -2,19 +2,30 @@
 
 The shape of ``demo_nodes_py``'s mains, written once, on :func:`ros_executor.make_executor`;
 nodes spun together in one process get their streams to each other in-process
-(:class:`ros_executor.LocalDelivery`).
+(:class:`ros_executor.LocalDelivery`). With SROS2 on, a process whose keystore does not
+grant its nodes what they need stops before it starts, with one line that says what
+(``security.check_keystore``): Enforce refuses it, Permissive warns and goes on.
 """
 
 from __future__ import annotations
+
+import os
+import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
 from .ros_executor import LocalDelivery, make_executor
+from .security import check_keystore
 
 
 def spin(*node_classes, args=None) -> None:
     """Run one node of each of ``node_classes`` (no-argument ``rclpy.node.Node`` subclasses)."""
+    refusal = check_keystore(node_classes, sys.argv if args is None else args)
+    if refusal is not None:
+        if os.environ.get('ROS_SECURITY_STRATEGY') == 'Enforce':
+            sys.exit(f'ergoskel: security: {refusal}')
+        print(f'ergoskel: security (Permissive, going on): {refusal}', file=sys.stderr)
     rclpy.init(args=args)
     nodes, executor = [], None
     try:

@@ -27,8 +27,10 @@ from .pid import Pid, PidParams
 
 class PidNode(Node):
 
+    NODE_NAME = 'pid'  # contract.NODES
+
     def __init__(self):
-        super().__init__('pid')
+        super().__init__(self.NODE_NAME)
         self.pid = Pid()
         self.params = StageParameters(self, PidParams, on_change=self.pid.set_params)
         self.pid.set_params(self.params.config)

@@ -42,8 +42,10 @@ STATE = {ARMED: 'armed', 1: 'stopped', ESTOPPED: 'emergency stop'}
 
 class SafetyNode(Node):
 
+    NODE_NAME = 'safety'  # contract.NODES
+
     def __init__(self):
-        super().__init__('safety')
+        super().__init__(self.NODE_NAME)
         self.params = StageParameters(self, SafetyParams)
         self.sup = Supervisor(self.params.config)
         self.frozen = FrozenRun()

@@ -20,8 +20,10 @@ from .hd import HdParams, hd_m
 
 class HdNode(Node):
 
+    NODE_NAME = 'hd'  # contract.NODES
+
     def __init__(self):
-        super().__init__('hd')
+        super().__init__(self.NODE_NAME)
         self.params = StageParameters(self, HdParams)
         self.joiner = Joiner(exact=('load', 'cop'), hold=('torso',))
         self.hd_out = StampedPublisher(self, PointStamped, C.HD, C.L5S1_FRAME)

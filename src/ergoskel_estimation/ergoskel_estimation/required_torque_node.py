@@ -26,8 +26,10 @@ UNANSWERED_MAX = 1000  # samples awaiting the motor's answer: a second at 1 kHz
 
 class RequiredTorqueNode(Node):
 
+    NODE_NAME = 'required_torque'  # contract.NODES
+
     def __init__(self):
-        super().__init__('required_torque')
+        super().__init__(self.NODE_NAME)
         self.params = StageParameters(self, rt.TorqueParams)
         self.inputs = Joiner(exact=('hd', 'force'), hold=('angles',))
         self.body = BodyMoment()  # the load and its filters: state across samples

@@ -24,8 +24,10 @@ from .dc_motor import DcMotor, MotorParams
 
 class MotorNode(Node):
 
+    NODE_NAME = 'motor'  # contract.NODES
+
     def __init__(self):
-        super().__init__('motor')
+        super().__init__(self.NODE_NAME)
         self.params = StageParameters(self, MotorParams, on_change=self.on_params)
         self.motor = DcMotor(self.params.config)
         self.joint_out = StampedPublisher(self, JointState, C.MOTOR_JOINT, C.HIP_FRAME)

@@ -17,8 +17,10 @@ from .cop import CopParams, cop_x
 
 class CopNode(Node):
 
+    NODE_NAME = 'cop'  # contract.NODES
+
     def __init__(self):
-        super().__init__('cop')
+        super().__init__(self.NODE_NAME)
         self.params = StageParameters(self, CopParams)
         self.cop_out = StampedPublisher(self, PointStamped, C.INSOLE_COP, C.INSOLE_FRAME)
         subscribe(self, PointCloud2, C.INSOLE_FORCES, self.on_forces)

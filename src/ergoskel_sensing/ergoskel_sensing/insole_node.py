@@ -19,8 +19,10 @@ from .insole import InsoleParams, sensor_forces, total_force
 
 class InsoleNode(Node):
 
+    NODE_NAME = 'insole'  # contract.NODES
+
     def __init__(self):
-        super().__init__('insole')
+        super().__init__(self.NODE_NAME)
         self.params = StageParameters(self, InsoleParams)
         self.forces_out = StampedPublisher(self, PointCloud2, C.INSOLE_FORCES, C.INSOLE_FRAME)
         self.load_out = StampedPublisher(self, WrenchStamped, C.INSOLE_LOAD, C.INSOLE_FRAME)

@@ -1,0 +1,233 @@
+"""The graph's SROS2 access policy, generated from the contract; and a keystore's permissions
+checked against what a process's nodes need before they start.
+
+An enclave is one DDS participant: one process. Each process of each layout
+(``contract.LAYOUTS``) is the enclave ``/ergoskel/<process>`` and may publish,
+subscribe to, serve and call exactly what its nodes do (``contract.NODES``, with
+what every rclpy node has). Three enclaves outside the graph:
+
+* ``/ergoskel/player``: ``ros2 bag play``, which publishes the graph's inputs and ``/clock``
+  (or a live source of the inputs, node ``ergoskel_player``);
+* ``/ergoskel/observer``: ``ros2 bag record``, and viewers and tests (node
+  ``ergoskel_observer``), which may read every topic of the graph and publish none of
+  them;
+* ``/ergoskel/operator``: node ``ergoskel_operator``, the one that may stop and re-arm
+  (``/safety/estop``, ``/safety/rearm``) and tune the nodes' parameters.
+
+So only the supervisor's enclave publishes ``/safety/motor_command``, and of the graph's
+enclaves only the motor's (which obeys it) and the PID's (which tracks its integrator
+with it) read it. The policy is SROS2's XML (policy.xsd 0.2.0): ``ergoskel security
+init`` hands it to sros2, which writes and signs each enclave's DDS permissions.
+
+No ROS here: the generator and the check run, and are tested, anywhere.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+import os
+import xml.etree.ElementTree as ET
+from pathlib import Path
+from typing import NamedTuple
+
+from . import contract as C
+
+ROOT = '/ergoskel'
+POLICY_VERSION = '0.2.0'
+PLAYED = (C.INSOLE_VOLTAGE, C.JOINT_STATES)  # what the launch file plays from a bag
+
+
+class Profile(NamedTuple):
+    """One node's grants (SROS2 ``<profile>``); ``~/`` names are under the node's own name."""
+
+    node: str
+    publishes: tuple = ()
+    subscribes: tuple = ()
+    serves: tuple = ()
+    calls: tuple = ()
+
+
+def enclave(process: str) -> str:
+    """The enclave of a process of the graph, or of ``player``, ``observer``, ``operator``."""
+    return f'{ROOT}/{process}'
+
+
+def graph_profile(name: str) -> Profile:
+    """A node of the graph: its contract and what every rclpy node has."""
+    n = C.NODES[name]
+    return Profile(name, publishes=(C.ROSOUT, C.PARAMETER_EVENTS, *n.publishes),
+                   subscribes=(C.CLOCK, *n.subscribes), serves=(*C.NODE_SERVICES, *n.serves),
+                   calls=n.calls)
+
+
+def graph_topics() -> tuple:
+    """Every topic a node of the graph publishes or subscribes to, sorted."""
+    return tuple(sorted({t for n in C.NODES.values() for t in (*n.publishes, *n.subscribes)}))
+
+
+def _tool(node: str, publishes=(), subscribes=(), calls=()) -> Profile:
+    """A ROS tool's node: every node's own (an rclcpp node's clock also reads
+    /parameter_events), and its services (rosbag2's play, pause, ...)."""
+    return Profile(node, publishes=(C.ROSOUT, C.PARAMETER_EVENTS, *publishes),
+                   subscribes=tuple(dict.fromkeys((C.PARAMETER_EVENTS, *subscribes))),
+                   serves=('~/*',), calls=calls)
+
+
+PARAMETER_CALLS = tuple(f'/{n}/{s[2:]}' for n in C.NODES for s in C.NODE_SERVICES
+                        if s != '~/get_type_description')
+OUTSIDE = {
+    'player': (_tool('rosbag2_player', publishes=(*PLAYED, C.CLOCK, '/events/read_split')),
+               _tool('ergoskel_player', publishes=PLAYED)),  # a live source (the bench's)
+    'observer': (_tool('rosbag2_recorder', subscribes=graph_topics(),
+                       publishes=('/events/write_split',)),
+                 _tool('ergoskel_observer', subscribes=graph_topics())),
+    'operator': (_tool('ergoskel_operator', publishes=(C.ESTOP,),
+                       subscribes=(C.DIAGNOSTICS, C.PARAMETER_EVENTS),
+                       calls=(C.REARM_SERVICE, *PARAMETER_CALLS)),),
+}
+
+
+def enclaves(layouts=None) -> dict:
+    """Enclave path -> its profiles: the processes of ``layouts`` (default all), then the
+    player, observer and operator."""
+    out = {}
+    for layout in layouts or C.LAYOUTS:
+        if layout not in C.LAYOUTS:
+            raise ValueError(f'no layout {layout!r}; the layouts are {", ".join(C.LAYOUTS)}')
+        for process, names in C.LAYOUTS[layout].items():
+            out[enclave(process)] = tuple(graph_profile(n) for n in names)
+    for process, profiles in OUTSIDE.items():
+        out[enclave(process)] = profiles
+    return out
+
+
+def policy_xml(layouts=None) -> str:
+    """The SROS2 policy (policy.xsd 0.2.0) of :func:`enclaves`."""
+    return policy_of(enclaves(layouts))
+
+
+def policy_of(granted: dict) -> str:
+    """The SROS2 policy of ``{enclave path: profiles}``."""
+    policy = ET.Element('policy', version=POLICY_VERSION)
+    listed = ET.SubElement(policy, 'enclaves')
+    for path, profiles in granted.items():
+        group = ET.SubElement(ET.SubElement(listed, 'enclave', path=path), 'profiles')
+        for p in profiles:
+            profile = ET.SubElement(group, 'profile', ns='/', node=p.node)
+            for kind, attr, names in (('topics', 'publish', p.publishes),
+                                      ('topics', 'subscribe', p.subscribes),
+                                      ('services', 'reply', p.serves),
+                                      ('services', 'request', p.calls)):
+                if names:
+                    block = ET.SubElement(profile, kind, {attr: 'ALLOW'})
+                    for name in names:
+                        ET.SubElement(block, kind[:-1]).text = name
+    ET.indent(policy)
+    return '<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(policy, 'unicode') + '\n'
+
+
+# --- what a process needs, against what its keystore allows ---------------------------------
+
+def _absolute(name: str, node: str) -> str:
+    return '/' + node + name[1:] if name.startswith('~') else name
+
+
+def needs(profile: Profile) -> list:
+    """(DDS action, DDS topic, what it is in ROS words) a node needs, as DDS Security names
+    them: topics ``rt/...``, a service's request ``rq/...Request`` and reply ``rr/...Reply``."""
+    out = []
+    for t in profile.publishes:
+        out.append(('publish', 'rt' + t, f'publish {t}'))
+    for t in profile.subscribes:
+        out.append(('subscribe', 'rt' + t, f'subscribe to {t}'))
+    for s in (_absolute(s, profile.node) for s in profile.serves):
+        out += [('subscribe', f'rq{s}Request', f'serve {s}'),
+                ('publish', f'rr{s}Reply', f'serve {s}')]
+    for s in profile.calls:
+        out += [('publish', f'rq{s}Request', f'call {s}'),
+                ('subscribe', f'rr{s}Reply', f'call {s}')]
+    return out
+
+
+def _rules(grant) -> list:
+    """(allow?, action, topic patterns) of one DDS permissions grant, in order."""
+    rules = []
+    for rule in grant:
+        if rule.tag not in ('allow_rule', 'deny_rule'):
+            continue
+        for action in ('publish', 'subscribe'):
+            for block in rule.findall(action):
+                rules.append((rule.tag == 'allow_rule', action,
+                              [t.text.strip() for t in block.iter('topic') if t.text]))
+    return rules
+
+
+def _allowed(rules, default_allow: bool, action: str, topic: str) -> bool:
+    # DDS Security 1.1, 9.4.1.3: the first rule whose topics match decides, else the default.
+    for allow, rule_action, patterns in rules:
+        if rule_action == action and any(fnmatch.fnmatchcase(topic, p) for p in patterns):
+            return allow
+    return default_allow
+
+
+def refused(permissions_xml: str, enclave_path: str, profiles) -> list:
+    """What ``profiles`` need and the permissions document (DDS Security's
+    ``permissions.xml``, as sros2 writes it) does not grant ``CN=enclave_path``, in ROS words."""
+    grants = [g for g in ET.fromstring(permissions_xml).iter('grant')
+              if (g.findtext('subject_name') or '').strip() == f'CN={enclave_path}']
+    if not grants:
+        return [f'any permission (no grant for CN={enclave_path})']
+    grant = grants[0]
+    rules = _rules(grant)
+    default_allow = (grant.findtext('default') or 'DENY').strip().upper() == 'ALLOW'
+    out = []
+    for p in profiles:
+        for action, topic, what in needs(p):
+            if not _allowed(rules, default_allow, action, topic) and what not in out:
+                out.append(what)
+    return out
+
+
+def _enclave_from(args) -> str:
+    """The enclave rcl takes: ROS_SECURITY_ENCLAVE_OVERRIDE, else ``--enclave``/``-e`` after
+    ``--ros-args``, else the root."""
+    if os.environ.get('ROS_SECURITY_ENCLAVE_OVERRIDE'):
+        return os.environ['ROS_SECURITY_ENCLAVE_OVERRIDE']
+    found, ros = '/', False
+    for k, a in enumerate(args):
+        if a == '--ros-args':
+            ros = True
+        elif a == '--':
+            ros = False
+        elif ros and a in ('--enclave', '-e') and k + 1 < len(args):
+            found = args[k + 1]
+    return found
+
+
+def check_keystore(node_classes, args) -> str | None:
+    """With ROS_SECURITY_ENABLE=true: one line saying what this process's nodes (classes
+    with the ``NODE_NAME`` of contract.NODES) need and its enclave's permissions refuse (or
+    that the enclave has none), else None.
+
+    Read from the enclave's ``permissions.xml``, the document sros2 signs into
+    ``permissions.p7s``: DDS itself checks the signed one."""
+    if os.environ.get('ROS_SECURITY_ENABLE') != 'true':
+        return None
+    path = _enclave_from(list(args))
+    keystore = os.environ.get('ROS_SECURITY_KEYSTORE', '')
+    folder = Path(keystore, 'enclaves', *path.strip('/').split('/'))
+    where = f'enclave {path} (ROS_SECURITY_KEYSTORE={keystore or "unset"})'
+    try:
+        text = (folder / 'permissions.xml').read_text()
+    except OSError:
+        return f'{where} has no permissions: make the keystore with `ergoskel security init`'
+    try:
+        missing = refused(text, path, [graph_profile(c.NODE_NAME) for c in node_classes])
+    except ET.ParseError as exc:
+        return f'{where}: permissions.xml is not XML ({exc})'
+    if missing:
+        return (f'{where} may not {missing[0]}' + (f' (and {len(missing) - 1} more)'
+                                                     if len(missing) > 1 else '')
+                + ': its permissions are not the graph\'s; make the keystore again with '
+                '`ergoskel security init`')
+    return None

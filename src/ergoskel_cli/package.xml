@@ -12,6 +12,8 @@
   <exec_depend>ergoskel_trials</exec_depend>
   <exec_depend>ergoskel_lab</exec_depend>
   <exec_depend>ergoskel_safety_proof</exec_depend>
+  <!-- ergoskel security init: the keystore (ergoskel security policy needs no ROS) -->
+  <exec_depend>sros2</exec_depend>
 
   <test_depend>python3-numpy</test_depend>
   <test_depend>python3-pytest</test_depend>

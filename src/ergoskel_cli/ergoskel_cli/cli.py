@@ -281,6 +281,37 @@ def _add_tune(command) -> None:
     p.set_defaults(func=_tune)
 
 
+def _security_policy(args) -> int:
+    from ergoskel_common.security import policy_xml
+
+    print(policy_xml(args.layout), end='')
+    return 0
+
+
+def _security_init(args) -> int:
+    import os
+
+    from ergoskel_common.outputs import atomic_dir
+    from ergoskel_common.security import enclaves, policy_xml
+    from sros2.keystore import create_enclave, create_keystore, create_permission
+
+    check_new(args.keystore, 'keystore folder')
+    policy = policy_xml(args.layout)  # refuses an unknown layout before any key is made
+    with atomic_dir(args.keystore, 'keystore folder') as tmp:
+        create_keystore(tmp)
+        policy_file = tmp / 'policy.xml'  # kept: what each enclave was granted, to read
+        policy_file.write_text(policy)
+        for path in enclaves(args.layout):
+            create_enclave(tmp, path)
+            create_permission(tmp, path, policy_file)
+    domain = os.environ.get('ROS_DOMAIN_ID', '0')
+    print(f'wrote {args.keystore}: {len(enclaves(args.layout))} enclaves for ROS_DOMAIN_ID '
+          f'{domain} ({", ".join(enclaves(args.layout))}); policy in policy.xml\n'
+          f'run: ros2 launch ergoskel_bringup ergoskel.launch.py secure:=true '
+          f'keystore:={Path(args.keystore).resolve()}')
+    return 0
+
+
 def _params(args) -> int:
     from ergoskel_runtime.config import default_markdown, default_yaml
 
@@ -290,7 +321,9 @@ def _params(args) -> int:
 
 # Modules some commands need that a plain install may lack (ezc3d has no rosdep key):
 # their absence is one line saying how to install them.
-EXTRAS = {'ezc3d': 'C3D import needs ezc3d: pip install ezc3d'}
+EXTRAS = {'ezc3d': 'C3D import needs ezc3d: pip install ezc3d',
+          'sros2': 'a keystore needs ROS 2 Jazzy\'s sros2 (apt install ros-jazzy-sros2, then '
+                   'source /opt/ros/jazzy/setup.bash); `ergoskel security policy` needs no ROS'}
 
 
 def parser() -> argparse.ArgumentParser:
@@ -430,6 +463,21 @@ def parser() -> argparse.ArgumentParser:
     p.set_defaults(func=_fault_sweep)
 
     _add_tune(command)
+
+    security = command('security', "SROS2 for the live graph: its access policy, from the "
+                                   'topic contract, and a keystore (docs/security.md)',
+                       'ergoskel security init keystore/')
+    actions = security.add_subparsers(dest='action', required=True)
+    layouts = dict(choices=('composed', 'split', 'processes'), action='append',
+                   help='only the enclaves of this launch layout (repeatable; default all)')
+    p = actions.add_parser('policy', help='print the SROS2 policy XML the keystore is made from')
+    p.add_argument('--layout', **layouts)
+    p.set_defaults(func=_security_policy)
+    p = actions.add_parser('init', help='make a keystore: a CA, and a certificate and signed '
+                                        'permissions for every enclave (needs sros2)')
+    p.add_argument('keystore', help='keystore folder to create (must not exist)')
+    p.add_argument('--layout', **layouts)
+    p.set_defaults(func=_security_init)
 
     p = command('params', 'print every parameter with its default, unit and range',
                 'ergoskel params > my.yaml')

@@ -61,3 +61,33 @@ def test_a_parameter_the_file_sets_and_calibrate_refits_is_named(tmp_path, capsy
     # The weight shift refits the COP weights (and the force offset, which the file leaves out).
     assert capsys.readouterr().err == f'ergoskel: note: {f}: cop.weights replaced by the fit\n'
     assert out.exists()
+
+
+def test_security_policy_is_the_generated_one_and_needs_no_ros(capsys):
+    from ergoskel_common.security import policy_xml
+
+    assert main(['security', 'policy', '--layout', 'split']) == 0
+    assert capsys.readouterr().out == policy_xml(['split'])
+    with pytest.raises(SystemExit):
+        parser().parse_args(['security', 'policy', '--layout', 'seven'])
+
+
+def test_security_init_makes_a_signed_permission_for_every_enclave(tmp_path, capsys):
+    """With sros2 (ROS), the keystore whole; without, one line and exit 2, nothing written."""
+    from ergoskel_common.security import enclaves, policy_xml
+
+    out = tmp_path / 'keys'
+    try:
+        import sros2  # noqa: F401
+    except ImportError:
+        assert main(['security', 'init', str(out)]) == 2
+        assert 'sros2' in capsys.readouterr().err
+        assert not out.exists() and list(tmp_path.iterdir()) == []
+        return
+    assert main(['security', 'init', str(out), '--layout', 'composed']) == 0
+    assert (out / 'policy.xml').read_text() == policy_xml(['composed'])
+    made = {'/' + str(p.parent.relative_to(out / 'enclaves'))
+            for p in (out / 'enclaves').rglob('permissions.p7s')}
+    assert made == set(enclaves(['composed']))
+    assert main(['security', 'init', str(out)]) == 2  # an existing keystore is never touched
+    assert 'exists' in capsys.readouterr().err

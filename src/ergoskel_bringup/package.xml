@@ -27,10 +27,12 @@
   <test_depend>python3-yaml</test_depend>
   <test_depend>ament_index_python</test_depend>
   <test_depend>diagnostic_msgs</test_depend>
+  <test_depend>geometry_msgs</test_depend>
   <test_depend>std_msgs</test_depend>
   <test_depend>std_srvs</test_depend>
   <test_depend>tf2_ros_py</test_depend>
   <test_depend>python3-scipy</test_depend>
+  <test_depend>sros2</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

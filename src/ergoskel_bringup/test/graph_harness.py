@@ -6,6 +6,8 @@ Not a test file itself (no ``test_`` prefix): imported by the launch tests.
 from __future__ import annotations
 
 import os
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -24,7 +26,9 @@ from rclpy.parameter_client import AsyncParameterClient
 
 from ergoskel_common.ros_io import STREAM_QOS
 from ergoskel_runtime import topics as T
+from ergoskel_runtime.bagio import read_topics
 from ergoskel_runtime.codec import get_field
+from ergoskel_runtime.replay import replay
 
 # Play rate: the one-process-per-node graph cannot hold 1 kHz (docs/performance.md, "The
 # live graph"). 0.1 leaves it room on a loaded 2-core machine with either RMW; a faster
@@ -62,30 +66,70 @@ def params_file_for_tests() -> str:
 
 
 LAYOUTS = ('composed', 'split', 'processes')  # the launch file's, its default first
+SAMPLES = 7800  # of the bundled stoop
+VIEWS = 390     # its /tf drawings: the first sample of each 20 ms (view.publish_period_s)
+# Every node computes in float64 from the same float64 inputs as the replay, in the same
+# sample order (the stamp gates of ergoskel_common.sync): any larger difference is an
+# ordering or synchronisation bug, not rounding.
+TOLERANCE = 1e-9
 
 
-def launch_graph(bag: Path, layout: str = 'composed', params_file: str | None = None
-                 ) -> LaunchDescription:
-    """The shipped launch file in ``layout`` with a bag to play, and ReadyToTest."""
+def launch_graph(bag: Path, layout: str = 'composed', params_file: str | None = None,
+                 keystore: str | None = None, beside=()) -> LaunchDescription:
+    """The shipped launch file in ``layout`` with a bag to play (secured with ``keystore``),
+    the actions ``beside`` it, and ReadyToTest."""
     launch_file = os.path.join(get_package_share_directory('ergoskel_bringup'), 'launch',
                                'ergoskel.launch.py')
+    arguments = {'bag': str(bag), 'rate': str(RATE), 'play_delay': str(PLAY_DELAY_S),
+                 'drain_s': '600', 'params_file': params_file or params_file_for_tests(),
+                 'layout': layout}
+    if keystore:
+        arguments.update(secure='true', keystore=keystore)
     return LaunchDescription([
-        IncludeLaunchDescription(PythonLaunchDescriptionSource(launch_file), launch_arguments={
-            'bag': str(bag), 'rate': str(RATE), 'play_delay': str(PLAY_DELAY_S),
-            'drain_s': '600', 'params_file': params_file or params_file_for_tests(),
-            'layout': layout}.items()),
+        IncludeLaunchDescription(PythonLaunchDescriptionSource(launch_file),
+                                 launch_arguments=arguments.items()),
+        *beside,
         ReadyToTest(),
     ])
+
+
+def make_keystore(path: Path) -> str:
+    """A keystore for every layout, made as a user makes it: ``ergoskel security init``."""
+    subprocess.run([sys.executable, '-m', 'ergoskel_cli.cli', 'security', 'init', str(path)],
+                   check=True, capture_output=True)
+    return str(path)
+
+
+def security_env(keystore: str | None, enclave: str | None = None) -> dict:
+    """ROS_SECURITY_* for a participant: none (``keystore`` None), or ``enclave`` of
+    ``keystore`` with strategy Enforce."""
+    if keystore is None:
+        return {'ROS_SECURITY_ENABLE': 'false'}
+    env = {'ROS_SECURITY_ENABLE': 'true', 'ROS_SECURITY_STRATEGY': 'Enforce',
+           'ROS_SECURITY_KEYSTORE': keystore}
+    if enclave:
+        env['ROS_SECURITY_ENCLAVE_OVERRIDE'] = enclave
+    return env
 
 
 class Collector:
     """Subscribes to every output topic and keeps (stamp, signals) per message."""
 
-    def __init__(self, topics=T.OUTPUT_TOPICS):
+    def __init__(self, topics=T.OUTPUT_TOPICS, keystore: str | None = None):
         # A context of its own: the launch service in this process has rclpy's default one.
+        # With a keystore, in the observer enclave: rcl reads the environment at init, and
+        # it is put back at once, since what this process launches inherits it.
         self.context = rclpy.Context()
-        rclpy.init(context=self.context)
-        self.node = rclpy.create_node('ergoskel_test_collector', context=self.context)
+        saved = dict(os.environ)
+        try:
+            if keystore:
+                os.environ.update(security_env(keystore, '/ergoskel/observer'))
+            rclpy.init(context=self.context)
+        finally:
+            os.environ.clear()
+            os.environ.update(saved)
+        # the observer enclave's own node name (ergoskel_common.security.OUTSIDE)
+        self.node = rclpy.create_node('ergoskel_observer', context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.rows = {t.name: [] for t in topics}
@@ -140,3 +184,26 @@ def _msg_class(msgtype: str):
     pkg, _, name = msgtype.split('/')
     module = __import__(f'{pkg}.msg', fromlist=[name])
     return getattr(module, name)
+
+
+def wait_for_outputs(c: Collector, topics) -> tuple[bool, dict]:
+    """Spin until every output of the bag has come (SAMPLES each, VIEWS of /tf)."""
+    duration = SAMPLES / 1000.0 / RATE
+    want = {t.name: VIEWS if t is T.TF else SAMPLES for t in topics}
+    done = c.spin_until(lambda: all(len(c.rows[k]) >= n for k, n in want.items()),
+                        timeout_s=PLAY_DELAY_S + 3 * duration + 30)
+    return done, {k: len(v) for k, v in c.rows.items()}
+
+
+def assert_matches_replay(c: Collector, topics) -> None:
+    """Every stamp and signal of ``topics`` as ``ergoskel replay`` gives them on the bag."""
+    with tempfile.TemporaryDirectory() as tmp:
+        replay(bag_path(), Path(tmp) / 'ref')
+        ref = read_topics(Path(tmp) / 'ref' / 'bag', topics)
+    for topic in topics:
+        live = c.columns(topic.name)
+        np.testing.assert_array_equal(live['stamp_ns'], ref[topic.name]['stamp_ns'],
+                                      err_msg=topic.name)
+        for sig in topic.fields:
+            np.testing.assert_allclose(live[sig], ref[topic.name][sig], rtol=0,
+                                       atol=TOLERANCE, err_msg=f'{topic.name} {sig}')

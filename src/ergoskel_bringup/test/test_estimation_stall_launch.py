@@ -16,13 +16,12 @@ launch_testing = pytest.importorskip(
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from graph_harness import (PLAY_DELAY_S, RATE, Collector, bag_path, launch_graph,  # noqa: E402
-                           params_file_for_tests)
+from graph_harness import (PLAY_DELAY_S, RATE, SAMPLES, Collector, bag_path,  # noqa: E402
+                           launch_graph, params_file_for_tests)
 from ergoskel_common import contract as C  # noqa: E402
 from ergoskel_control.safety import SafetyParams  # noqa: E402
 from ergoskel_runtime import topics as T  # noqa: E402
 
-SAMPLES = 7800
 STALL_AT = 2300  # commands received: mid-lift, near the peak of the command
 
 

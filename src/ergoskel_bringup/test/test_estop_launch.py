@@ -14,13 +14,12 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from std_msgs.msg import Bool  # noqa: E402
 from std_srvs.srv import Trigger  # noqa: E402
 
-from graph_harness import (LAYOUTS, PLAY_DELAY_S, RATE, Collector, bag_path,  # noqa: E402
-                           launch_graph)
+from graph_harness import (LAYOUTS, PLAY_DELAY_S, RATE, SAMPLES, Collector,  # noqa: E402
+                           bag_path, launch_graph)
 from ergoskel_common import contract as C  # noqa: E402
 from ergoskel_control.safety import SafetyParams  # noqa: E402
 from ergoskel_runtime import topics as T  # noqa: E402
 
-SAMPLES = 7800
 STOP_AT = 2300  # commands received: mid-lift, near the peak of the command
 
 

@@ -8,25 +8,17 @@ or synchronisation bug, not rounding. Also checks, before the bag plays, that
 refused parameters leave the node as it was (the match then proves it).
 """
 
-import tempfile
 import unittest
-from pathlib import Path
 
-import numpy as np
 import pytest
 
 launch_testing = pytest.importorskip(
     'launch_testing', reason='launch_testing (ROS 2 Jazzy) is not installed here')
 
-from graph_harness import (LAYOUTS, PLAY_DELAY_S, RATE, Collector, bag_path,  # noqa: E402
-                           launch_graph)
+from graph_harness import (LAYOUTS, Collector, assert_matches_replay, bag_path,  # noqa: E402
+                           launch_graph, wait_for_outputs)
 from ergoskel_runtime import topics as T  # noqa: E402
-from ergoskel_runtime.bagio import read_topics  # noqa: E402
-from ergoskel_runtime.replay import replay  # noqa: E402
 
-TOLERANCE = 1e-9
-SAMPLES = 7800
-VIEWS = 390  # the first sample of each 20 ms (view.publish_period_s)
 TOPICS = T.OUTPUT_TOPICS + (T.TF,)
 
 
@@ -59,20 +51,6 @@ class TestGraphMatchesReplay(unittest.TestCase):
         self.assertIn('must exceed', res[0].reason)
         self.assertEqual(c.get_parameter('pid', 'kp'), kp)
 
-        duration = SAMPLES / 1000.0 / RATE
-        want = {t.name: VIEWS if t is T.TF else SAMPLES for t in TOPICS}
-        done = c.spin_until(lambda: all(len(c.rows[k]) >= n for k, n in want.items()),
-                            timeout_s=PLAY_DELAY_S + 3 * duration + 30)
-        counts = {k: len(v) for k, v in c.rows.items()}
+        done, counts = wait_for_outputs(c, TOPICS)
         self.assertTrue(done, f'not every output arrived: {counts}')
-
-        with tempfile.TemporaryDirectory() as tmp:
-            replay(bag_path(), Path(tmp) / 'ref')
-            ref = read_topics(Path(tmp) / 'ref' / 'bag', TOPICS)
-        for topic in TOPICS:
-            live = c.columns(topic.name)
-            np.testing.assert_array_equal(live['stamp_ns'], ref[topic.name]['stamp_ns'],
-                                          err_msg=topic.name)
-            for sig in topic.fields:
-                np.testing.assert_allclose(live[sig], ref[topic.name][sig], rtol=0,
-                                           atol=TOLERANCE, err_msg=f'{topic.name} {sig}')
+        assert_matches_replay(c, TOPICS)

@@ -9,12 +9,12 @@ import pytest
 launch_testing = pytest.importorskip(
     'launch_testing', reason='launch_testing (ROS 2 Jazzy) is not installed here')
 
-from graph_harness import PLAY_DELAY_S, RATE, Collector, bag_path, launch_graph  # noqa: E402
+from graph_harness import (PLAY_DELAY_S, RATE, SAMPLES, Collector, bag_path,  # noqa: E402
+                           launch_graph)
 from ergoskel_estimation import required_torque as rt  # noqa: E402
 from ergoskel_runtime import topics as T  # noqa: E402
 from ergoskel_runtime.bagio import read_topics  # noqa: E402
 
-SAMPLES = 7800
 CHANGE_AFTER = 2000  # commands received; the lift is fully engaged by then
 
 

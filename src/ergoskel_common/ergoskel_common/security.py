@@ -170,14 +170,33 @@ def _allowed(rules, default_allow: bool, action: str, topic: str) -> bool:
     return default_allow
 
 
-def refused(permissions_xml: str, enclave_path: str, profiles) -> list:
-    """What ``profiles`` need and the permissions document (DDS Security's
-    ``permissions.xml``, as sros2 writes it) does not grant ``CN=enclave_path``, in ROS words."""
+def _in_domains(rule, domain: int) -> bool:
+    """Whether a rule's ``<domains>`` (ids and id ranges) take ``domain``."""
+    for d in rule.iter('domains'):
+        for e in d:
+            if e.tag == 'id' and int(e.text) == domain:
+                return True
+            if e.tag == 'id_range':
+                low, high = e.findtext('min'), e.findtext('max')
+                if int(low or 0) <= domain <= (int(high) if high else 232):
+                    return True
+    return False
+
+
+def refused(permissions_xml: str, enclave_path: str, profiles, domain: int = 0) -> list:
+    """What ``profiles`` need on ROS domain ``domain`` and the permissions document (DDS
+    Security's ``permissions.xml``, as sros2 writes it) does not grant ``CN=enclave_path``,
+    in ROS words."""
     grants = [g for g in ET.fromstring(permissions_xml).iter('grant')
               if (g.findtext('subject_name') or '').strip() == f'CN={enclave_path}']
     if not grants:
         return [f'any permission (no grant for CN={enclave_path})']
     grant = grants[0]
+    if not any(_in_domains(r, domain) for r in grant
+               if r.tag in ('allow_rule', 'deny_rule')):
+        ids = sorted({e.text.strip() for e in grant.iter('id')})
+        return [f'join ROS_DOMAIN_ID {domain} (its permissions are for {", ".join(ids)}; '
+                f'make the keystore with this ROS_DOMAIN_ID set)']
     rules = _rules(grant)
     default_allow = (grant.findtext('default') or 'DENY').strip().upper() == 'ALLOW'
     out = []
@@ -222,9 +241,10 @@ def check_keystore(node_classes, args) -> str | None:
     except OSError:
         return f'{where} has no permissions: make the keystore with `ergoskel security init`'
     try:
-        missing = refused(text, path, [graph_profile(c.NODE_NAME) for c in node_classes])
-    except ET.ParseError as exc:
-        return f'{where}: permissions.xml is not XML ({exc})'
+        missing = refused(text, path, [graph_profile(c.NODE_NAME) for c in node_classes],
+                          int(os.environ.get('ROS_DOMAIN_ID') or 0))
+    except (ET.ParseError, ValueError) as exc:
+        return f'{where}: its permissions.xml cannot be read ({exc})'
     if missing:
         return (f'{where} may not {missing[0]}' + (f' (and {len(missing) - 1} more)'
                                                      if len(missing) > 1 else '')

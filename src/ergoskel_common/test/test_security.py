@@ -158,6 +158,7 @@ def test_check_keystore_reads_the_enclave_rcl_would(tmp_path, monkeypatch):
                if t != 'rt/diagnostics']
     (folder / 'permissions.xml').write_text(permissions('/ergoskel/loop', allowed))
     monkeypatch.delenv('ROS_SECURITY_ENCLAVE_OVERRIDE', raising=False)
+    monkeypatch.delenv('ROS_DOMAIN_ID', raising=False)  # 0, the permissions' domain
     monkeypatch.setenv('ROS_SECURITY_KEYSTORE', str(tmp_path))
     monkeypatch.delenv('ROS_SECURITY_ENABLE', raising=False)
     args = ['safety', '--ros-args', '--enclave', '/ergoskel/loop']
@@ -169,3 +170,14 @@ def test_check_keystore_reads_the_enclave_rcl_would(tmp_path, monkeypatch):
     assert 'has no permissions' in S.check_keystore([Safety], ['x', '--ros-args', '-e', '/nope'])
     monkeypatch.setenv('ROS_SECURITY_ENCLAVE_OVERRIDE', '/other')  # rcl: the override wins
     assert 'enclave /other ' in S.check_keystore([Safety], args)
+
+
+def test_permissions_for_another_domain_are_named_as_such():
+    # sros2 writes the ROS_DOMAIN_ID in effect at `init` into every grant
+    text = permissions('/ergoskel/loop', loop_needs())
+    assert S.refused(text, '/ergoskel/loop', loop_profiles(), domain=0) == []
+    missing = S.refused(text, '/ergoskel/loop', loop_profiles(), domain=61)
+    assert missing == ['join ROS_DOMAIN_ID 61 (its permissions are for 0; make the keystore '
+                       'with this ROS_DOMAIN_ID set)']
+    ranged = text.replace('<id>0</id>', '<id_range><min>60</min></id_range>')
+    assert S.refused(ranged, '/ergoskel/loop', loop_profiles(), domain=61) == []

@@ -3,6 +3,7 @@
 Run by hand where ROS 2 Jazzy and the built workspace are sourced:
 
     python bench/live_graph_bench.py [--seconds 10] [--bag bags/stoop_10kg] [--only LABEL]
+                                     [--secure]
 
 Measures, side by side in this one run, for each layout of the launch file
 (``processes``: one process per node; ``split``: two processes; ``composed``: one):
@@ -14,6 +15,10 @@ Measures, side by side in this one run, for each layout of the launch file
   process on ``make_executor``'s executor, ``ERGOSKEL_EXECUTOR`` set to each in turn);
 * ``graph, composed, events, dds``: the eight nodes in one process on EventsExecutor
   without ``LocalDelivery``, every stream over DDS: what in-process delivery is for;
+* with ``--secure``, each ``graph`` configuration again under SROS2 (``..., secure``):
+  a keystore from ``ergoskel security init``, strategy Enforce, each process in its
+  enclave, the source as ``/ergoskel/player`` and the sink as ``/ergoskel/observer``
+  (docs/security.md): what authentication, encryption and access control cost;
 
 and then each node's per-message cost: the eight nodes composed in this one process
 fed the bag's samples as fast as they go, the time spent in each node's callbacks per
@@ -136,7 +141,7 @@ def chain_source(seconds: float):
     from geometry_msgs.msg import Vector3Stamped
 
     from ergoskel_common.ros_io import STREAM_QOS
-    node = rclpy.create_node('bench_source')
+    node = rclpy.create_node('ergoskel_player')  # the player enclave's live source
     pub = node.create_publisher(Vector3Stamped, '/bench/c0', STREAM_QOS)
     msg = Vector3Stamped()
 
@@ -176,7 +181,7 @@ def graph_source(seconds: float, bag: Path, subscribers: tuple[int, int]):
 
     from ergoskel_common import contract as C
     from ergoskel_common.ros_io import STREAM_QOS
-    node = rclpy.create_node('bench_source')
+    node = rclpy.create_node('ergoskel_player')  # the player enclave's live source
     pv = node.create_publisher(PointCloud2, C.INSOLE_VOLTAGE, STREAM_QOS)
     pj = node.create_publisher(JointState, C.JOINT_STATES, STREAM_QOS)
     clouds, joints = bag_messages(bag)
@@ -241,7 +246,7 @@ def run_role(args) -> None:
     elif args.role.startswith('chain-relays'):
         nodes += chain_relays([int(i) for i in args.role.split(':')[1].split(',')])
     elif args.role in ('chain-sink', 'graph-sink'):
-        node = rclpy.create_node('bench_sink')
+        node = rclpy.create_node('ergoskel_observer')  # the observer enclave's node
         subscribe(node, Vector3Stamped, C.SAFETY_COMMAND if args.role == 'graph-sink'
                   else f'/bench/c{CHAIN}',
                   lambda ms: got.extend((stamp_ns(m), _now_ns(node)) for m in ms))
@@ -344,8 +349,10 @@ def _spawn(role, work, args, env):
     return subprocess.Popen(cmd, env=env, start_new_session=True), files
 
 
-def _ros2_run(pkg, exe, args, env):
+def _ros2_run(pkg, exe, args, env, secure=False):
     cmd = ['ros2', 'run', pkg, exe, '--ros-args', '--params-file', str(args.params)]
+    if secure:  # each process of a layout is the enclave of its name
+        cmd += ['--enclave', f'/ergoskel/{exe}']
     return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
                             stderr=subprocess.DEVNULL, start_new_session=True)
 
@@ -384,15 +391,28 @@ def run_config(label: str, args, env: dict) -> dict:
     """Start one configuration, let the source play, collect the numbers."""
     import psutil
 
-    kind, layout, executor, *dds = label.split(', ')
+    kind, layout, executor, *rest = label.split(', ')
+    dds, secure = 'dds' in rest, 'secure' in rest
     # The source and the sink on EventsExecutor always: the executor compared is the one
     # of the processes between them.
     ends = dict(env, ERGOSKEL_EXECUTOR='events')
     env = dict(env, ERGOSKEL_EXECUTOR=executor)
-    load = os.getloadavg()[0]
-    lost0 = udp_rcvbuf_errors()
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
+        if secure:  # a keystore of this domain (permissions name it), made as a user would
+            keys = work / 'keys'
+            subprocess.run([sys.executable, '-m', 'ergoskel_cli.cli', 'security', 'init',
+                            str(keys), '--layout', layout], env=env, check=True,
+                           stdout=subprocess.DEVNULL)
+            on = dict(ROS_SECURITY_ENABLE='true', ROS_SECURITY_STRATEGY='Enforce',
+                      ROS_SECURITY_KEYSTORE=str(keys))
+            env = dict(env, **on)
+            sink_env = dict(ends, **on, ROS_SECURITY_ENCLAVE_OVERRIDE='/ergoskel/observer')
+            ends = dict(ends, **on, ROS_SECURITY_ENCLAVE_OVERRIDE='/ergoskel/player')
+        else:
+            sink_env = ends
+        load = os.getloadavg()[0]
+        lost0 = udp_rcvbuf_errors()
         procs = []      # (Popen, files or None, name)
         if kind == 'chain':
             for group in CHAIN_LAYOUTS[layout]:
@@ -401,9 +421,9 @@ def run_config(label: str, args, env: dict) -> dict:
         elif dds:
             procs.append((*_spawn('graph-dds', work, args, env), 'graph'))
         else:
-            procs += [(_ros2_run(pkg, exe, args, env), None, exe)
+            procs += [(_ros2_run(pkg, exe, args, env, secure), None, exe)
                       for pkg, exe in GRAPH_LAYOUTS[layout]]
-        procs.append((*_spawn(f'{kind}-sink', work, args, ends), 'sink'))
+        procs.append((*_spawn(f'{kind}-sink', work, args, sink_env), 'sink'))
         for _, files, _ in procs:
             while files is not None and not files['ready'].exists():
                 time.sleep(0.05)
@@ -432,12 +452,20 @@ def run_config(label: str, args, env: dict) -> dict:
             'lost': udp_rcvbuf_errors() - lost0}
 
 
-def labels() -> list[str]:
+def labels(secure: bool = True) -> list[str]:
+    """Every configuration, in the order run; ``secure``: with the secured twins."""
     out = []
     for layout in GRAPH_LAYOUTS:
         out += [f'chain, {layout}, {ex}' for ex in EXECUTORS]
-        out += [f'graph, {layout}, {ex}' for ex in EXECUTORS]
+        for ex in EXECUTORS:
+            out += [f'graph, {layout}, {ex}'] + ([f'graph, {layout}, {ex}, secure']
+                                                 if secure else [])
     return out + ['graph, composed, events, dds']
+
+
+def _graph_cpu(row) -> float:
+    """CPU seconds of the graph's processes, without the source and the sink."""
+    return sum(v for k, v in row['cpu_s'].items() if k not in ('source', 'sink'))
 
 
 def report(rows, seconds):
@@ -446,7 +474,7 @@ def report(rows, seconds):
     print(f'{"configuration":<30} {"offered":>8} {"on time":>7} {"in":>6} {"out":>6} '
           f'{"dropped":>7} {"p50 ms":>7} {"p99 ms":>7} {"max ms":>7} {"lag+ ms":>8} '
           f'{"wd":>5} {"load":>5} {"lost":>5}  CPU % per process')
-    base = {}
+    base, plain = {}, {}
     for r in rows:
         # Commands of the samples sent, once each; the supervisor's watchdog ticks (half a
         # period off the grid) are not samples.
@@ -465,12 +493,19 @@ def report(rows, seconds):
               f'{100 * (1 - r["late"] / max(r["sent"], 1)):6.0f}% {r["sent"]:6d} {n:6d} '
               f'{r["sent"] - n:7d} {p50:7.2f} {p99:7.2f} {mx:7.1f} {growth:8.2f} {ticks:5d} '
               f'{r["load"]:5.1f} {r["lost"]:5d}  {cpu}')
-        kind, layout, executor = r['label'].split(', ')[:3]
+        kind, layout, executor, *rest = r['label'].split(', ')
         if kind == 'chain':
             base[layout, executor] = p99
+        elif 'secure' in rest and (layout, executor) in plain:
+            print(f'{"":<30} secured / plain ({layout}, {executor}): p50 '
+                  f'{p50 / plain[layout, executor][0]:.2f}, p99 '
+                  f'{p99 / plain[layout, executor][1]:.2f}, graph CPU '
+                  f'{_graph_cpu(r) / plain[layout, executor][2]:.2f}')
         elif (layout, executor) in base:
             print(f'{"":<30} p99 / chain p99 ({layout}, {executor}): '
                   f'{p99 / base[layout, executor]:.2f}')
+        if kind == 'graph' and not rest:
+            plain[layout, executor] = (p50, p99, _graph_cpu(r))
 
 
 def main() -> None:
@@ -482,6 +517,8 @@ def main() -> None:
     ap.add_argument('--only', action='append',
                     help='a configuration label, e.g. "graph, split, events", or "cost" for the '
                     'node costs (repeatable; default: all, then the node costs)')
+    ap.add_argument('--secure', action='store_true',
+                    help='run each graph configuration secured too (SROS2), beside the plain')
     ap.add_argument('--role', help=argparse.SUPPRESS)
     for hidden in ('--ready', '--result', '--stop'):
         ap.add_argument(hidden, help=argparse.SUPPRESS)
@@ -494,7 +531,7 @@ def main() -> None:
         run_role(args)
         return
     rows = []
-    only = args.only or labels() + ['cost']
+    only = args.only or labels(args.secure) + ['cost']
     for label in only:
         if label not in labels() + ['cost']:
             raise SystemExit(f'live_graph_bench: no configuration {label!r}; one of: '

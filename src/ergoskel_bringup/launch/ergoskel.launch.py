@@ -41,7 +41,7 @@ from launch_ros.actions import Node
 from launch_ros.substitutions import FindPackageShare
 
 from ergoskel_common import contract as C
-from ergoskel_common.security import enclave
+from ergoskel_common.security import PLAYED, enclave
 
 OUTPUTS = ('/insole/right/forces', '/insole/right/cop', '/insole/right/load', '/estimation/hd',
            '/estimation/required_torque', '/control/spring_torque', '/control/torque_command',
@@ -61,7 +61,6 @@ def _process(name, nodes):
 # executables of each layout (ergoskel_common.contract.LAYOUTS)
 LAYOUTS = {layout: tuple(_process(*p) for p in processes.items())
            for layout, processes in C.LAYOUTS.items()}
-INPUTS = ('/insole/right/voltage', '/exo/joint_states')  # what the graph takes from a bag
 CLOCK_STEP_S = 0.002  # of bag time between two /clock ticks of a played bag
 
 
@@ -139,7 +138,7 @@ def generate_launch_description():
     play = ExecuteProcess(
         cmd=['ros2', 'bag', 'play', LaunchConfiguration('bag'), '--clock', clock_hz,
              '--rate', LaunchConfiguration('rate'), '--delay', LaunchConfiguration('play_delay'),
-             '--disable-keyboard-controls', '--topics', *INPUTS,
+             '--disable-keyboard-controls', '--topics', *PLAYED,
              '--qos-profile-overrides-path', PathJoinSubstitution([config, 'play_qos.yaml'])],
         output='screen', condition=_given('bag'), additional_env=security(enclave('player')))
     # A played bag is a finite job: once it has played, let the graph drain, then stop

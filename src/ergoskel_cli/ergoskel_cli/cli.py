@@ -295,19 +295,17 @@ def _security_init(args) -> int:
     from ergoskel_common.security import enclaves, policy_xml
     from sros2.keystore import create_enclave, create_keystore, create_permission
 
-    check_new(args.keystore, 'keystore folder')
-    policy = policy_xml(args.layout)  # refuses an unknown layout before any key is made
+    paths = list(enclaves(args.layout))
     with atomic_dir(args.keystore, 'keystore folder') as tmp:
         create_keystore(tmp)
         policy_file = tmp / 'policy.xml'  # kept: what each enclave was granted, to read
-        policy_file.write_text(policy)
-        for path in enclaves(args.layout):
+        policy_file.write_text(policy_xml(args.layout))
+        for path in paths:
             create_enclave(tmp, path)
             create_permission(tmp, path, policy_file)
-    domain = os.environ.get('ROS_DOMAIN_ID', '0')
-    print(f'wrote {args.keystore}: {len(enclaves(args.layout))} enclaves for ROS_DOMAIN_ID '
-          f'{domain} ({", ".join(enclaves(args.layout))}); policy in policy.xml\n'
-          f'run: ros2 launch ergoskel_bringup ergoskel.launch.py secure:=true '
+    print(f'wrote {args.keystore}: {len(paths)} enclaves for ROS_DOMAIN_ID '
+          f'{os.environ.get("ROS_DOMAIN_ID") or "0"} ({", ".join(paths)}); policy in '
+          f'policy.xml\nrun: ros2 launch ergoskel_bringup ergoskel.launch.py secure:=true '
           f'keystore:={Path(args.keystore).resolve()}')
     return 0
 

@@ -8,11 +8,12 @@ what every rclpy node has). Three enclaves outside the graph:
 
 * ``/ergoskel/player``: ``ros2 bag play``, which publishes the graph's inputs and ``/clock``
   (or a live source of the inputs, node ``ergoskel_player``);
-* ``/ergoskel/observer``: ``ros2 bag record``, and viewers and tests (node
-  ``ergoskel_observer``), which may read every topic of the graph and publish none of
-  them;
-* ``/ergoskel/operator``: node ``ergoskel_operator``, the one that may stop and re-arm
-  (``/safety/estop``, ``/safety/rearm``) and tune the nodes' parameters.
+* ``/ergoskel/observer``: ``ros2 bag record``, ``ros2 topic echo``, and viewers and tests
+  (node ``ergoskel_observer``), which may read every topic of the graph and publish none
+  of them;
+* ``/ergoskel/operator``: node ``ergoskel_operator`` or the ``ros2`` command, the one that
+  may stop and re-arm (``/safety/estop``, ``/safety/rearm``) and tune the nodes'
+  parameters (``ros2 param set``).
 
 So only the supervisor's enclave publishes ``/safety/motor_command``, and of the graph's
 enclaves only the motor's (which obeys it) and the PID's (which tracks its integrator
@@ -73,17 +74,21 @@ def _tool(node: str, publishes=(), subscribes=(), calls=()) -> Profile:
                    serves=('~/*',), calls=calls)
 
 
+# The `ros2` command's own node (`ros2 topic echo`, `ros2 param set`, `ros2 topic pub`, with
+# --no-daemon): named _ros2cli_<pid>, so its services are granted under that prefix only.
+ROS2CLI = '_ros2cli_*'
 PARAMETER_CALLS = tuple(f'/{n}/{s[2:]}' for n in C.NODES for s in C.NODE_SERVICES
                         if s != '~/get_type_description')
 OUTSIDE = {
+    # rosbag2 (Jazzy) also announces its file splits on /events/*
     'player': (_tool('rosbag2_player', publishes=(*PLAYED, C.CLOCK, '/events/read_split')),
                _tool('ergoskel_player', publishes=PLAYED)),  # a live source (the bench's)
     'observer': (_tool('rosbag2_recorder', subscribes=graph_topics(),
                        publishes=('/events/write_split',)),
-                 _tool('ergoskel_observer', subscribes=graph_topics())),
-    'operator': (_tool('ergoskel_operator', publishes=(C.ESTOP,),
-                       subscribes=(C.DIAGNOSTICS, C.PARAMETER_EVENTS),
-                       calls=(C.REARM_SERVICE, *PARAMETER_CALLS)),),
+                 *(_tool(n, subscribes=graph_topics()) for n in ('ergoskel_observer', ROS2CLI))),
+    'operator': tuple(_tool(n, publishes=(C.ESTOP,), subscribes=(C.DIAGNOSTICS,),
+                            calls=(C.REARM_SERVICE, *PARAMETER_CALLS))
+                      for n in ('ergoskel_operator', ROS2CLI)),
 }
 
 

@@ -75,12 +75,13 @@ TOLERANCE = 1e-9
 
 
 def launch_graph(bag: Path, layout: str = 'composed', params_file: str | None = None,
-                 keystore: str | None = None, beside=()) -> LaunchDescription:
-    """The shipped launch file in ``layout`` with a bag to play (secured with ``keystore``),
-    the actions ``beside`` it, and ReadyToTest."""
+                 keystore: str | None = None, beside=(), rate: float = RATE
+                 ) -> LaunchDescription:
+    """The shipped launch file in ``layout`` with a bag to play at ``rate`` (secured with
+    ``keystore``), the actions ``beside`` it, and ReadyToTest."""
     launch_file = os.path.join(get_package_share_directory('ergoskel_bringup'), 'launch',
                                'ergoskel.launch.py')
-    arguments = {'bag': str(bag), 'rate': str(RATE), 'play_delay': str(PLAY_DELAY_S),
+    arguments = {'bag': str(bag), 'rate': str(rate), 'play_delay': str(PLAY_DELAY_S),
                  'drain_s': '600', 'params_file': params_file or params_file_for_tests(),
                  'layout': layout}
     if keystore:
@@ -186,9 +187,10 @@ def _msg_class(msgtype: str):
     return getattr(module, name)
 
 
-def wait_for_outputs(c: Collector, topics) -> tuple[bool, dict]:
-    """Spin until every output of the bag has come (SAMPLES each, VIEWS of /tf)."""
-    duration = SAMPLES / 1000.0 / RATE
+def wait_for_outputs(c: Collector, topics, rate: float = RATE) -> tuple[bool, dict]:
+    """Spin until every output of the bag played at ``rate`` has come (SAMPLES each, VIEWS
+    of /tf)."""
+    duration = SAMPLES / 1000.0 / rate
     want = {t.name: VIEWS if t is T.TF else SAMPLES for t in topics}
     done = c.spin_until(lambda: all(len(c.rows[k]) >= n for k, n in want.items()),
                         timeout_s=PLAY_DELAY_S + 3 * duration + 30)

@@ -25,7 +25,7 @@ from std_srvs.srv import Trigger
 
 from ergoskel_common import contract as C
 
-PERIOD_S = 0.01
+PERIOD_S = 0.05  # 20 tries a second: enough to be there at every moment, light on CPU
 MINE = 'ergoskel_outsider'  # frame of what it publishes: what it hears of its own is not heard
 
 

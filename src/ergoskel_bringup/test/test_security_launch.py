@@ -45,8 +45,15 @@ from ergoskel_runtime import topics as T  # noqa: E402
 
 TOPICS = T.OUTPUT_TOPICS + (T.TF,)
 OUTSIDER = str(Path(__file__).with_name('outsider.py'))
-# They try from start-up until after the bag has played.
-OUTSIDER_S = PLAY_DELAY_S + SAMPLES / 1000.0 / RATE + 15.0
+# Seven secured processes, four outsiders, the player and the observer are fourteen
+# processes on the two cores measured: at RATE the seven fell behind and the watchdog
+# tripped once in a colcon test run, so they get half of it.
+RATES = {'composed': RATE, 'split': RATE, 'processes': RATE / 2}
+
+
+def outsider_s(layout: str) -> float:
+    """They try from start-up until after the bag has played."""
+    return PLAY_DELAY_S + SAMPLES / 1000.0 / RATES[layout] + 15.0
 STRANGER = '/ergoskel/stranger'
 
 
@@ -83,11 +90,12 @@ def outsiders(report_dir: Path) -> dict:
 def generate_test_description(layout):
     report_dir = Path(tempfile.mkdtemp(prefix=f'ergoskel_outsiders_{layout}_'))
     attacks = [ExecuteProcess(cmd=[sys.executable, OUTSIDER, 'attack', str(report),
-                                   str(OUTSIDER_S), node],
+                                   str(outsider_s(layout)), node],
                               additional_env=env, output='screen', name=f'outsider {name}')
                for name, (env, node, report) in outsiders(report_dir).items()]
     return launch_graph(bag_path(), layout=layout, keystore=keystores()[0],
-                        beside=attacks), {'report_dir': report_dir}
+                        beside=attacks, rate=RATES[layout]), {'report_dir': report_dir,
+                                                              'rate': RATES[layout]}
 
 
 class TestOutsidersAreRefused(unittest.TestCase):
@@ -105,9 +113,9 @@ class TestOutsidersAreRefused(unittest.TestCase):
     def statuses(self):
         return [s for m in self.diag for s in m.status]
 
-    def test_outsiders_change_nothing_and_the_operator_is_heard(self, report_dir):
+    def test_outsiders_change_nothing_and_the_operator_is_heard(self, report_dir, rate):
         c = self.c
-        done, counts = wait_for_outputs(c, TOPICS)
+        done, counts = wait_for_outputs(c, TOPICS, rate)
         self.assertTrue(done, f'not every output arrived, secured: {counts}')
         assert_matches_replay(c, TOPICS)
         self.assertTrue(self.statuses(), 'the observer heard no /diagnostics')

@@ -62,6 +62,12 @@ def test_view_node_draws_the_first_sample_of_each_period(ros):
     probe.executor.add_node(wearer_node)
     try:
         probe.spin_until(lambda: latched)  # the view has asked required_torque for the wearer
+        # The probe waited for one subscriber per input, and required_torque takes the angles
+        # and HD too: wait for the view's own, or a sample can go to required_torque alone.
+        takers = {t: sum(t in C.NODES[n].subscribes for n in ('view', 'required_torque'))
+                  for t in probe.pubs}
+        probe.spin_until(lambda: all(p.get_subscription_count() >= takers[t]
+                                     for t, p in probe.pubs.items()))
         sk = Skeleton.of(build(TorqueParams, WEARER))
         assert latched[0].data == robot_description(sk)
         period = int(ViewParams().publish_period_s * 1e9)

@@ -14,7 +14,7 @@ echo "upgrading pip"
 echo "installing requirements.txt"
 "${pip[@]}" install -r requirements.txt ${ERGOSKEL_PIP_EXTRA:-}
 pkgs=()
-for p in ergoskel_common ergoskel_sensing ergoskel_estimation ergoskel_view ergoskel_control ergoskel_motor_sim ergoskel_runtime ergoskel_trials ergoskel_lab ergoskel_safety_proof ergoskel_cli; do
+for p in ergoskel_common ergoskel_sensing ergoskel_estimation ergoskel_view ergoskel_control ergoskel_motor_sim ergoskel_drive ergoskel_runtime ergoskel_trials ergoskel_lab ergoskel_safety_proof ergoskel_cli; do
   pkgs+=(-e "src/$p")
 done
 echo "installing the ergoskel packages (editable)"

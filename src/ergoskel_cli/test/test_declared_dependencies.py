@@ -25,7 +25,7 @@ PACKAGES = sorted(p.name for p in SRC.iterdir() if (p / 'package.xml').exists())
 
 # Import name -> (PyPI distribution, rosdep key or None). The keys are those of
 # ros/rosdistro rosdep/python.yaml; ezc3d, mcap, zstandard, lz4, distributed and threadpoolctl
-# have none (pip only).
+# have none (pip only), nor has canopen.
 THIRD_PARTY = {
     'numpy': ('numpy', 'python3-numpy'),
     'scipy': ('scipy', 'python3-scipy'),
@@ -41,6 +41,8 @@ THIRD_PARTY = {
     'tqdm': ('tqdm', 'python3-tqdm'),
     'distributed': ('distributed', None),
     'threadpoolctl': ('threadpoolctl', None),
+    'canopen': ('canopen', None),
+    'can': ('python-can', 'python3-can'),
     # ROS's own URDF parser, on PyPI too; its key is the ROS package (ros-jazzy-urdfdom-py).
     'urdf_parser_py': ('urdfdom-py', 'urdfdom_py'),
 }

@@ -14,8 +14,9 @@ no CAN framing or SDO protocol is written here. A :class:`Drive`:
 - :meth:`disable`: zero torque, then shutdown (the power stage off);
 - :meth:`close`: the drive back to pre-operational, off the bus.
 
-Any fault (:data:`FAULT_KINDS`) raises :class:`DriveFault` with its reason, and from
-then on the drive is sent zero torque until it is enabled again.
+Any fault (:data:`FAULT_KINDS`) is kept as a :class:`DriveFault` with its reason
+(:attr:`Drive.fault`, the first since :meth:`enable`), and from then on the drive is
+sent quick stop and zero torque until it is enabled again.
 """
 
 from __future__ import annotations
@@ -218,11 +219,12 @@ class Drive:
 
     # --- one sample -----------------------------------------------------------------------
 
-    def cycle(self, current_a: float) -> Answer:
-        """Command ``current_a`` (A, at the motor) for one sample; the drive's answer.
+    def cycle(self, current_a: float) -> Answer | None:
+        """Command ``current_a`` (A, at the motor) for one sample; the drive's answer, or None
+        if it gave none.
 
-        Faulted, the drive is sent quick stop and zero torque; disabled, shutdown and zero.
-        A fault found in this cycle sends quick stop at once, before it is raised.
+        Faulted (:attr:`fault`), the drive is sent quick stop and zero torque; disabled,
+        shutdown and zero. A fault found in this cycle sends quick stop at once.
         """
         if self.fault is not None:
             word, current_a = State402.CW_QUICK_STOP, 0.0
@@ -231,17 +233,17 @@ class Drive:
         else:
             word = State402.CW_OPERATION_ENABLED
         was = self.fault
+        answer = None
         try:
             answer = self._exchange(word, self._torque_permille(current_a))
             self._check_heartbeat()
             state = S.state_of(answer.statusword)
             if self._enabled and state != S.ENABLED:
                 self._trip('left_enabled', f'the drive left OPERATION ENABLED: it is {state}')
-        finally:
-            if self.fault is not None and was is None:
-                self._stop_now()
-        if self.fault is not None:
-            raise self.fault
+        except DriveFault:
+            pass  # kept in self.fault
+        if self.fault is not None and was is None:
+            self._stop_now()
         return answer
 
     def _stop_now(self) -> None:

@@ -128,8 +128,8 @@ def test_torque_mode_moves_the_motor_model_one_step_a_sync(bus):
 def stopped(sim, d):
     """The motor has no current, and the master commands none however asked."""
     assert wait_until(lambda: sim.current_a == pytest.approx(0.0, abs=1e-6))
-    with pytest.raises(DriveFault):
-        d.cycle(5.0)
+    d.cycle(5.0)
+    assert d.fault is not None
     assert sim.demand_a == 0.0 and sim.state != S.ENABLED
 
 
@@ -143,9 +143,9 @@ def test_an_emcy_trips_the_master_and_the_drive_holds_zero(bus, fault, kind, cod
     d.cycle(4.0)
     sim.inject(fault)
     assert wait_until(lambda: d.fault is not None)
-    with pytest.raises(DriveFault) as e:
-        d.cycle(4.0)
-    assert e.value.kind == kind and f'0x{code:04X}' in str(e.value)
+    answer = d.cycle(4.0)
+    assert d.fault.kind == kind and f'0x{code:04X}' in str(d.fault)
+    assert answer.current_a == 0.0  # a faulted drive still answers: with no current
     assert sim.state == S.FAULT
     stopped(sim, d)
     d.enable()  # fault reset, then on again
@@ -157,9 +157,8 @@ def test_a_drive_that_drops_out_of_operation_enabled(bus):
     d = enabled(drive_of, sim)
     d.cycle(4.0)
     sim.inject('disable')
-    with pytest.raises(DriveFault) as e:
-        d.cycle(4.0)
-    assert e.value.kind == 'left_enabled' and 'SWITCH ON DISABLED' in str(e.value)
+    d.cycle(4.0)
+    assert d.fault.kind == 'left_enabled' and 'SWITCH ON DISABLED' in str(d.fault)
     stopped(sim, d)
 
 
@@ -169,11 +168,8 @@ def test_a_lost_heartbeat(bus):
     sim.inject('heartbeat')
 
     def tripped():
-        try:
-            d.cycle(2.0)
-        except DriveFault as e:
-            return e.kind == 'heartbeat'
-        return False
+        d.cycle(2.0)
+        return d.fault is not None and d.fault.kind == 'heartbeat'
     assert wait_until(tripped)
     assert 'lost heartbeat from drive node 2' in str(d.fault)
     stopped(sim, d)
@@ -184,9 +180,8 @@ def test_a_sync_overrun(bus):
     d = enabled(drive_of, sim)
     d.cycle(2.0)
     sim.inject('overrun')
-    with pytest.raises(DriveFault) as e:
-        d.cycle(2.0)
-    assert e.value.kind == 'sync_overrun' and 'within 5 ms' in str(e.value)
+    assert d.cycle(2.0) is None
+    assert d.fault.kind == 'sync_overrun' and 'within 5 ms' in str(d.fault)
     sim.answer_delay_s = 0.0
     assert wait_until(lambda: sim.demand_a == 0.0 and sim.syncs > 0)
 
@@ -200,10 +195,7 @@ def test_a_bus_that_goes_quiet(bus):
     sim.inject('quiet')
 
     def quiet():
-        try:
-            d.cycle(2.0)
-        except DriveFault:
-            pass
+        assert d.cycle(2.0) is None
         return any(f.kind == 'bus_quiet' for f in d.faults)
     assert wait_until(quiet)
     assert d.fault.kind in ('sync_overrun', 'bus_quiet')
@@ -213,9 +205,8 @@ def test_a_bus_that_cannot_send(bus):
     drive_of, sim = bus
     d = enabled(drive_of, sim)
     d.network.bus.shutdown()
-    with pytest.raises(DriveFault) as e:
-        d.cycle(2.0)
-    assert e.value.kind == 'bus_error'
+    assert d.cycle(2.0) is None
+    assert d.fault.kind == 'bus_error'
 
 
 def test_no_drive_on_the_bus():

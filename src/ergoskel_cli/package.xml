@@ -12,6 +12,7 @@
   <exec_depend>ergoskel_trials</exec_depend>
   <exec_depend>ergoskel_lab</exec_depend>
   <exec_depend>ergoskel_safety_proof</exec_depend>
+  <exec_depend>ergoskel_drive</exec_depend>
   <!-- ergoskel security init: the keystore (ergoskel security policy needs no ROS) -->
   <exec_depend>sros2</exec_depend>
 

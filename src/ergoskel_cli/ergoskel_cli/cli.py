@@ -33,8 +33,15 @@ def _replay(args) -> int:
     check_new(args.out, 'output folder', inputs=[args.bag])
     faults = FaultSpec.parse_all(args.fault)
     params = GraphParams.from_yaml(args.params)
+    plant = None
+    if args.drive == 'canopen':
+        from ergoskel_drive.plant import DrivePlant, replay_params
+
+        def plant(motor):  # noqa: E306 - made once the bag's sample period is known
+            return DrivePlant(replay_params(), motor)
     with PhaseBars() as bars:
-        summary = replay(args.bag, args.out, params, None if args.quiet else bars, faults)
+        summary = replay(args.bag, args.out, params, None if args.quiet else bars, faults,
+                         plant=plant)
     print(human_summary(summary))
     print(f'wrote {args.out}/: bag/ ({summary["messages_written"]} messages), summary.json, '
           f'{", ".join(summary["figures"])}')
@@ -165,10 +172,17 @@ def _experiments(args) -> int:
 def _compare(args) -> int:
     from ergoskel_runtime.compare import compare, format_table
 
+    tolerances, why = {}, ''
+    if args.drive == 'canopen':
+        from ergoskel_drive.plant import TOLERANCE as tolerances
+        why = ', or the CiA 402 drive\'s (ergoskel_drive.plant.TOLERANCE)'
     diffs = compare(args.recording, args.reference)
     print(format_table(diffs))
-    bad = [d for d in diffs if d.missing or d.max_abs_diff > args.tolerance]
-    print(f'{"agree" if not bad else "DIFFER"}: tolerance {args.tolerance:g} '
+    bad = [d for d in diffs if d.missing or d.over(args.tolerance, tolerances)]
+    for d in bad:
+        over = ', '.join(f'{s} {d.fields[s]:.3g}' for s in d.over(args.tolerance, tolerances))
+        print(f'{d.topic}: ' + (f'{d.missing} samples missing' if d.missing else over))
+    print(f'{"agree" if not bad else "DIFFER"}: tolerance {args.tolerance:g}{why} '
           f'in the units of each signal')
     return 1 if bad else 0
 
@@ -349,6 +363,11 @@ def parser() -> argparse.ArgumentParser:
                    help='inject a fault, e.g. dropout:joints@2.0+0.3, nan:insole@2+0.01, '
                         'spike:, saturate:, freeze:, jump:, reorder:, param:pid.kp=10.0@2, '
                         'estop@3, rearm@5 (repeatable; see ergoskel_runtime/faults.py)')
+    p.add_argument('--drive', choices=('sim', 'canopen'), default='sim',
+                   help='the motor the loop drives: sim, the DC-motor model (default); '
+                        'canopen, the CiA 402 drive master against the simulated drive on '
+                        "python-can's virtual bus, as the launch file's drive:=canopen (its "
+                        'deadlines loosened: a replay does not run at the bag\'s rate)')
     p.set_defaults(func=_replay)
 
     p = command('synth', 'generate a lift trial bag from the sagittal lifter model',
@@ -450,6 +469,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--tolerance', type=_ranged(float, 0, None, low_open=True), default=1e-9,
                    help='largest difference accepted; the graph computes in float64 like the '
                         'replay, so any difference is an ordering bug (default 1e-9)')
+    p.add_argument('--drive', choices=('sim', 'canopen'), default='sim',
+                   help='canopen: the recording drove the CiA 402 drive (one of the two did), '
+                        'so its current, torque, voltage and speed may differ by the '
+                        "drive's integer scaling (docs/drive.md)")
     p.set_defaults(func=_compare)
 
     p = command('fault-sweep', 'replay bags with every fault and check every safety guarantee '

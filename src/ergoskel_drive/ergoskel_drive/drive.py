@@ -32,6 +32,7 @@ import canopen
 from canopen.profiles.p402 import State402
 
 from ergoskel_common.params import param
+from ergoskel_motor_sim.dc_motor import MotorParams
 
 from . import cia402 as S
 from .sim_drive import EDS, clip16
@@ -73,12 +74,12 @@ class DriveParams:
     sync_window_s: float = param(
         0.005, unit='s', low=0.0002, high=0.5, read_only=True,
         doc="the drive's answer to a SYNC must come within this; later is a SYNC overrun")
-    find_timeout_s: float = param(2.0, unit='s', low=0.01, high=60.0, read_only=True,
+    find_timeout_s: float = param(1.0, unit='s', low=0.01, high=60.0, read_only=True,
                                   doc='how long configure waits for the drive to answer')
-    gear_ratio: float = param(60.0, unit='1', low=1.0, high=500.0, read_only=True,
-                              doc='motor turns per hip turn (the motor node has the same)')
-    kt_nm_per_a: float = param(0.1157, unit='N.m/A', low=1e-4, high=10.0, read_only=True,
-                               doc='motor torque constant: the supervisor commands current')
+    stop_ramp_s: float = param(
+        0.05, unit='s', low=0.0, high=1.0, read_only=True,
+        doc='deactivated or shut down, the current ramps from its last command to zero over '
+            'this long (0: at once), then the power stage is switched off')
     simulated: bool = param(True, unit='', read_only=True,
                             doc='run the simulated drive (ergoskel_drive.sim_drive) on the bus '
                                 'in this process; false on a real machine')
@@ -115,8 +116,12 @@ class Answer(NamedTuple):
 class Drive:
     """One CiA 402 drive on one bus (see the module docstring)."""
 
-    def __init__(self, params: DriveParams, network: canopen.Network | None = None) -> None:
+    def __init__(self, params: DriveParams, motor: MotorParams | None = None,
+                 network: canopen.Network | None = None) -> None:
+        """``motor``: the motor the drive runs; its torque constant turns the commanded
+        current into target torque, its gear ratio the encoder into the hip angle."""
         self.params = params
+        self.motor = motor or MotorParams()
         self.network = network or canopen.Network()
         self._own_network = network is None
         self.node = None
@@ -141,7 +146,12 @@ class Drive:
         node.nmt.add_heartbeat_callback(self._on_heartbeat)
         node.emcy.add_callback(self._on_emcy)
         try:
-            device_type = node.sdo[0x1000].raw
+            # The first answer may take a drive still booting; the rest come at once.
+            quick, node.sdo.RESPONSE_TIMEOUT = node.sdo.RESPONSE_TIMEOUT, p.find_timeout_s
+            try:
+                device_type = node.sdo[0x1000].raw
+            finally:
+                node.sdo.RESPONSE_TIMEOUT = quick
             if device_type & 0xFFFF != DEVICE_TYPE_402:
                 raise DriveFault('not_found', f'node {p.node_id} is not a CiA 402 drive '
                                               f'(device type 0x{device_type:08X})')
@@ -169,7 +179,8 @@ class Drive:
         self._last_tpdo = max(n for n, m in node.tpdo.map.items() if m.enabled)
 
     def enable(self) -> None:
-        """Walk the state machine to OPERATION ENABLED (fault reset first if faulted)."""
+        """Walk the state machine to OPERATION ENABLED (fault reset first if faulted);
+        raises :class:`DriveFault`, kept in :attr:`fault` too, if it cannot."""
         self.fault = None
         target = S.ENABLED
         for _ in range(8):  # at most: fault reset, shutdown, switch on, enable, and retries
@@ -184,9 +195,9 @@ class Drive:
                     (state, target), State402.TRANSITIONTABLE.get(
                         (state, State402.next_state_indirect(state)), State402.CW_SHUTDOWN))
             self._exchange(word, 0)
-        raise DriveFault('left_enabled',
-                         f'drive node {self.params.node_id} did not reach OPERATION ENABLED '
-                         f'(it is {self._state()})')
+        self._trip('left_enabled', f'drive node {self.params.node_id} did not reach OPERATION '
+                                   f'ENABLED (it is {self._state()})')
+        raise self.fault
 
     def disable(self) -> None:
         """Zero torque for one cycle, then shutdown: the power stage stops driving current."""
@@ -260,7 +271,7 @@ class Drive:
     def _torque_permille(self, current_a: float) -> int:
         if not math.isfinite(current_a):
             return 0
-        return clip16(1e3 * self.params.kt_nm_per_a * current_a / self.rated_torque_nm)
+        return clip16(1e3 * self.motor.kt_nm_per_a * current_a / self.rated_torque_nm)
 
     def _exchange(self, controlword: int, torque_permille: int) -> Answer:
         """RPDO out, SYNC, wait for the last TPDO of the answer."""
@@ -297,7 +308,7 @@ class Drive:
 
     def _answer(self) -> Answer:
         tx = self.node.tpdo
-        n = self.params.gear_ratio
+        n = self.motor.gear_ratio
         hip = -tx[2]['Position actual value'].raw * 2 * math.pi / (self.increments * n)
         speed = tx[2]['Velocity actual value'].raw * 1e-3
         return Answer(joint_torque_nm=tx[3]['Joint torque actual value'].raw * 1e-3,
@@ -310,8 +321,8 @@ class Drive:
         try:
             return S.state_of(self.node.sdo['Statusword'].raw)
         except canopen.SdoCommunicationError as e:
-            raise DriveFault('bus_quiet', f'drive node {self.params.node_id} does not answer '
-                                          f'({e})') from None
+            self._trip('bus_quiet', f'drive node {self.params.node_id} does not answer ({e})')
+            raise self.fault from None
 
     # --- what the drive says by itself ------------------------------------------------------
 

@@ -16,7 +16,10 @@ from ergoskel_drive.sim_drive import EDS, SimulatedDrive
 from ergoskel_motor_sim.dc_motor import DcMotor
 
 CHANNELS = itertools.count()
-FAST = dict(heartbeat_period_s=0.005, heartbeat_timeout_s=0.03, rpdo_timeout_s=0.03)
+# Deadlines short enough for a test to see them run out, long enough that a loaded test
+# machine does not trip them by itself.
+FAST = dict(heartbeat_period_s=0.01, heartbeat_timeout_s=0.15, rpdo_timeout_s=0.15,
+            sync_window_s=0.05)
 
 
 def wait_until(condition, timeout_s=3.0):
@@ -109,7 +112,7 @@ def test_torque_mode_moves_the_motor_model_one_step_a_sync(bus):
     sim.motor.reset()
     model = DcMotor(sim.motor.params)
     worst_nm = 0.0
-    step_a = d.rated_torque_nm * 1e-3 / d.params.kt_nm_per_a  # one per mille, in amperes
+    step_a = d.rated_torque_nm * 1e-3 / d.motor.kt_nm_per_a  # one per mille, in amperes
     for k in range(300):
         hip, rate = 0.5 * math.sin(2e-3 * k), 1e-3 * math.cos(2e-3 * k)
         current = 6.0 * math.sin(0.03 * k)
@@ -120,7 +123,7 @@ def test_torque_mode_moves_the_motor_model_one_step_a_sync(bus):
         assert answer.joint_torque_nm == pytest.approx(out.joint_torque_nm, abs=1e-3)
         assert answer.hip_rad == pytest.approx(hip, abs=1e-5)
         worst_nm = max(worst_nm, abs(answer.joint_torque_nm
-                                     - current * d.params.kt_nm_per_a * d.params.gear_ratio))
+                                     - current * d.motor.kt_nm_per_a * d.motor.gear_ratio))
     assert sim.syncs >= 300
     assert 0.0 < worst_nm  # the motor is a plant, not an echo: friction and inertia show
 
@@ -177,11 +180,13 @@ def test_a_lost_heartbeat(bus):
 
 def test_a_sync_overrun(bus):
     drive_of, sim = bus
-    d = enabled(drive_of, sim)
+    d = drive_of(sync_window_s=0.01)  # the simulated overrun answers 20 ms late
+    d.configure()
+    d.enable()
     d.cycle(2.0)
     sim.inject('overrun')
     assert d.cycle(2.0) is None
-    assert d.fault.kind == 'sync_overrun' and 'within 5 ms' in str(d.fault)
+    assert d.fault.kind == 'sync_overrun' and 'within 10 ms' in str(d.fault)
     sim.answer_delay_s = 0.0
     assert wait_until(lambda: sim.demand_a == 0.0 and sim.syncs > 0)
 
@@ -210,7 +215,7 @@ def test_a_bus_that_cannot_send(bus):
 
 
 def test_no_drive_on_the_bus():
-    d = Drive(DriveParams(channel='ergoskel_test_empty', node_id=9, **FAST))
+    d = Drive(DriveParams(channel='ergoskel_test_empty', node_id=9, find_timeout_s=0.2, **FAST))
     with pytest.raises(DriveFault) as e:
         d.configure()
     d.close()

@@ -17,6 +17,14 @@ class TopicDiff:
     matched: int       # of those, stamped as a sample of the reference
     missing: int       # reference samples the recording lacks
     max_abs_diff: float  # over every signal of the topic, at matched samples (NaN = NaN)
+    fields: dict = dataclasses.field(default_factory=dict)  # signal -> its max |diff|
+
+    def over(self, tolerance: float, tolerances: dict | None = None) -> list[str]:
+        """The signals whose difference exceeds their tolerance: ``tolerances`` maps
+        ``(topic, signal)`` to one, ``tolerance`` is for the rest."""
+        tolerances = tolerances or {}
+        return [sig for sig, d in self.fields.items()
+                if not d <= tolerances.get((self.topic, sig), tolerance)]
 
 
 def compare(recording, reference, topics=T.OUTPUT_TOPICS) -> list[TopicDiff]:
@@ -27,14 +35,14 @@ def compare(recording, reference, topics=T.OUTPUT_TOPICS) -> list[TopicDiff]:
     for t in topics:
         ta, tb = a[t.name]['stamp_ns'], b[t.name]['stamp_ns']
         common, ia, ib = np.intersect1d(ta, tb, return_indices=True)
-        worst = 0.0
+        fields = {}
         for sig in t.fields:
             x, y = a[t.name][sig][ia], b[t.name][sig][ib]
             both_nan = np.isnan(x) & np.isnan(y)
             d = np.where(both_nan, 0.0, np.abs(x - y))
-            if d.size:
-                worst = max(worst, float(np.max(np.where(np.isnan(d), np.inf, d))))
-        out.append(TopicDiff(t.name, ta.size, common.size, tb.size - common.size, worst))
+            fields[sig] = float(np.max(np.where(np.isnan(d), np.inf, d))) if d.size else 0.0
+        out.append(TopicDiff(t.name, ta.size, common.size, tb.size - common.size,
+                             max(fields.values(), default=0.0), fields))
     return out
 
 

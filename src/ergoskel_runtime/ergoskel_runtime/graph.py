@@ -191,13 +191,16 @@ def body_moment(sig: dict, ticks, real, theta, theta_dot, alpha, alpha_dot, segm
 
 
 def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
-        plant_joints: dict | None = None) -> dict:
+        plant_joints: dict | None = None, motor=None) -> dict:
     """Every signal of the graph, one value per tick, from the decoded input topics.
 
     ``schedule`` changes parameters, stops or re-arms at given stamps.
     ``plant_joints`` is the joint-state topic that moves the simulated motor
     (default: the one the graph reads); a fault-injection run passes the
     clean one, since a broken encoder does not change how the hip moves.
+    ``motor`` is what the loop drives: anything with ``DcMotor``'s ``step`` and
+    ``set_params`` (``ergoskel_drive.plant.DrivePlant``: a CiA 402 drive over CAN);
+    default ``DcMotor(params.motor)``.
     """
     volts, late_v = _in_stamp_order(inputs[T.INSOLE_VOLTAGE.name])
     joints, late_j = _in_stamp_order(inputs[T.JOINT_STATES.name])
@@ -267,7 +270,8 @@ def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
     current = np.empty(n)
     voltage_out = np.empty(n)
     speed = np.empty(n)
-    pid, sup, motor = Pid(params.pid), Supervisor(sp), DcMotor(params.motor)
+    pid, sup = Pid(params.pid), Supervisor(sp)
+    motor = DcMotor(params.motor) if motor is None else motor
     p_loop = params
     pid_step, sup_step, motor_step = pid.step, sup.step, motor.step
     tau_meas = i_cmd = i_meas = v_meas = w_meas = 0.0

@@ -48,16 +48,19 @@ def check_inputs(bag: Path, inputs: dict) -> float:
 
 
 def replay(bag: str | Path, out: str | Path, params: GraphParams | None = None,
-           progress: Progress | None = None, faults=(), with_view: bool = True) -> dict:
+           progress: Progress | None = None, faults=(), with_view: bool = True,
+           plant=None) -> dict:
     """Run the graph over ``bag`` and write the output bag, summary and figures to ``out``.
 
     ``faults`` (:class:`ergoskel_runtime.faults.FaultSpec`) are injected into
     the decoded inputs, which the bag on disk never sees. Returns the summary as written
     (null, that is None, where a number is undefined).
     Raises :class:`BagError` (or ``ParamError``) with the file and the
-    problem; ``out`` is then left as it was.
+    problem; ``out`` is then left as it was. ``plant(motor_params)``, if given, makes the
+    motor the loop drives (see :func:`graph.run`); it is closed after the run.
     """
-    return replay_signals(bag, out, params, progress, faults, with_view=with_view)[0]
+    return replay_signals(bag, out, params, progress, faults, with_view=with_view,
+                          plant=plant)[0]
 
 
 def at_bag_rate(params: GraphParams, bag: Path, dt_s: float) -> GraphParams:
@@ -266,7 +269,7 @@ def input_gaps(inputs: dict, dt_s: float) -> list[dict]:
 
 def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None = None,
                    progress: Progress | None = None, faults=(), with_figures: bool = True,
-                   with_view: bool = True) -> tuple[dict, dict, dict]:
+                   with_view: bool = True, plant=None) -> tuple[dict, dict, dict]:
     """:func:`replay`, returning the summary, every signal, and the bag's clean inputs;
     ``with_view=False`` leaves out what a viewer draws (the URDF, /tf, the markers, the
     lift strip): the replay as it was before them."""
@@ -279,7 +282,15 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         dt_s = check_inputs(bag, inputs)
         params = at_bag_rate(params, bag, dt_s)
         sensed, schedule = inject(inputs, faults, params)
-        sig = run(sensed, params, schedule, plant_joints=inputs[T.JOINT_STATES.name])
+        motor = None
+        if plant is not None:
+            motor = stack.enter_context(contextlib.closing(plant(params.motor)))
+            motor.configure()
+            motor.activate()
+        sig = run(sensed, params, schedule, plant_joints=inputs[T.JOINT_STATES.name],
+                  motor=motor)
+        if motor is not None:
+            motor.deactivate()
         if sig['stamp_ns'].size == 0:
             raise BagError(f'{bag}: no insole sample comes after the first joint state')
         figures = FIGURES if with_figures else ()
@@ -291,6 +302,8 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         summary['input_gaps'] = input_gaps(inputs, dt_s)
         summary['faults_injected'] = [f.text for f in faults]
         summary['input_provenance'] = input_provenance(bag)
+        if motor is not None:  # a drive: what it reported, so a faulted run is not silent
+            summary['drive_faults'] = [f'{f.kind}: {f}' for f in motor.faults]
         with atomic_dir(out) as tmp:
             bag_plan = plan_bag(tmp / 'bag', sig['stamp_ns'], *bag_contents(sig, params,
                                                                             with_view))

@@ -7,11 +7,17 @@
   <maintainer email="dev@ergoskel.org">ergoskel developers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>ergoskel_common</exec_depend>
   <exec_depend>ergoskel_motor_sim</exec_depend>
   <!-- canopen has no rosdep key: pip (requirements.txt) -->
   <exec_depend>python3-can</exec_depend>
 
+  <test_depend>ergoskel_runtime</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -40,6 +40,7 @@ APPLIED_FORCES = '/calibration/applied_forces'  # the sensor-sweep bench's dynam
 ESTOP = '/safety/estop'
 REARM_SERVICE = '/safety/rearm'
 SAFETY_STATUS_NAME = 'ergoskel/safety'  # DiagnosticStatus.name on /diagnostics
+DRIVE_STATUS_NAME = 'ergoskel/drive'    # ... of the CiA 402 drive's node
 
 # Outputs.
 INSOLE_FORCES = '/insole/right/forces'
@@ -115,6 +116,16 @@ NODES = {  # by node name, in the order a composed process makes them
     'motor': NodeInterfaces('ergoskel_motor_sim', publishes=(MOTOR_JOINT, MOTOR_ELECTRICAL),
                             subscribes=(SAFETY_COMMAND,)),
 }
+
+# The motor node's stand-in on a device (ergoskel_drive, a managed node): the motor's
+# topics, and its drive's faults and lifecycle on /diagnostics.
+DRIVE = NodeInterfaces('ergoskel_drive', publishes=(MOTOR_JOINT, MOTOR_ELECTRICAL, DIAGNOSTICS),
+                       subscribes=(SAFETY_COMMAND,))
+# What every managed (lifecycle) rclpy node has besides: its state services and events.
+LIFECYCLE_SERVICES = tuple('~/' + s for s in (
+    'change_state', 'get_available_states', 'get_available_transitions', 'get_state',
+    'get_transition_graph'))
+LIFECYCLE_EVENTS = '~/transition_event'
 
 # Which nodes share a process, by layout (the launch file's ``layout:=``) and process: a
 # process of several nodes is an executable of ergoskel_bringup, a node alone its own.

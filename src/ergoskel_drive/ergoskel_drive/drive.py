@@ -164,6 +164,9 @@ class Drive:
             node.nmt.state = 'PRE-OPERATIONAL'
             self._map_pdos()
             node.sdo['Modes of operation'].raw = S.CST
+            # The SYNC period and window, for a drive that times its cycle by them.
+            node.sdo['Communication cycle period'].raw = _us(self.motor.sample_period_s)
+            node.sdo['Synchronous window length'].raw = _us(p.sync_window_s)
             node.sdo['Producer heartbeat time'].raw = _ms(p.heartbeat_period_s)
             node.sdo[0x1016][1].raw = (p.master_node_id << 16) | _ms(p.heartbeat_timeout_s)
             node.sdo[0x1400][5].raw = _ms(p.rpdo_timeout_s)
@@ -375,6 +378,10 @@ class Drive:
             pdo_map.trans_type = 1  # synchronous: applied (RPDO) or sent (TPDO) on every SYNC
             pdo_map.enabled = True
             pdo_map.save()
+
+
+def _us(seconds: float) -> int:
+    return int(round(seconds * 1e6))
 
 
 def _ms(seconds: float) -> int:

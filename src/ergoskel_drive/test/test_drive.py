@@ -104,6 +104,21 @@ def test_switch_on_disabled_to_operation_enabled_and_back(bus):
     assert d.cycle(1.0).current_a == pytest.approx(1.0, abs=0.004)
 
 
+def test_configure_sets_the_cycle_the_mode_and_the_deadlines_in_the_drive(bus):
+    drive_of, sim = bus
+    d = drive_of()
+    d.configure()
+    od = sim.node.sdo
+    assert od['Communication cycle period'].raw == 1000          # us: one SYNC a sample
+    assert od['Synchronous window length'].raw == 50000          # us
+    assert od['Modes of operation'].raw == S.CST
+    assert od['Producer heartbeat time'].raw == 10                # ms
+    assert od[0x1016][1].raw == (1 << 16) | 150                   # master node 1, 150 ms
+    assert od[0x1400][5].raw == 150                               # RPDO deadline, ms
+    assert d.rated_torque_nm == pytest.approx(0.463) and d.rated_current_a == 4.0
+    assert d.node.nmt.state == 'OPERATIONAL'
+
+
 def test_torque_mode_moves_the_motor_model_one_step_a_sync(bus):
     """The answer is the project's DC motor stepped on the current the target torque
     stands for: the only difference is the per-mille quantisation of 0x6071."""

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from ergoskel_drive import cia402 as S
+from ergoskel_drive.drive import DriveParams
 from ergoskel_drive.plant import TOLERANCE, DrivePlant, replay_params
 from ergoskel_runtime.compare import compare
 from ergoskel_runtime.replay import replay_signals
@@ -110,3 +111,12 @@ def test_deactivate_ramps_the_current_to_zero_then_switches_the_drive_off():
             plant.step(5.0, 0.0)
         assert plant.sim.current_a == pytest.approx(5.0, abs=0.01)
 
+
+
+def test_the_documented_parameter_table_is_current():
+    from ergoskel_runtime.config import node_markdown
+
+    doc = (STOOP.parents[1] / 'docs' / 'drive.md').read_text()
+    begin = doc.index('<!-- drive-params:begin')
+    table = doc[doc.index('\n', begin) + 1:doc.index('<!-- drive-params:end -->')]
+    assert table == node_markdown('drive', DriveParams) + '\n'

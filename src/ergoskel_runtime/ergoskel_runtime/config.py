@@ -42,18 +42,21 @@ def params_yaml(params: GraphParams, made_by: str) -> str:
 
 def default_markdown() -> str:
     """The parameter contract as Markdown tables, one per node (pasted into docs/parameters.md)."""
-    out = []
-    for node, klass in NODE_PARAMS.items():
-        out += [f'**`/{node}`**', '',
-                '| parameter | default | unit | range | meaning |', '| --- | --- | --- | --- | --- |']
-        for i in infos(klass):
-            rng = f'{i.low:g} … {i.high:g}' if i.low is not None else ''
-            ro = ' (read-only)' if i.read_only else ''
-            default = _yaml_value(i.default)
-            if isinstance(i.default, float):
-                default = f'{i.default:.10g}'
-            elif isinstance(i.default, tuple):
-                default = '[' + ', '.join(f'{v:.10g}' for v in i.default) + ']'
-            out.append(f'| `{i.name}` | {default} | {i.unit} | {rng} | {i.doc}{ro} |')
-        out.append('')
+    return '\n'.join(node_markdown(node, klass) for node, klass in NODE_PARAMS.items())
+
+
+def node_markdown(node: str, klass: type) -> str:
+    """One node's parameters as a Markdown table, under its name."""
+    out = [f'**`/{node}`**', '',
+           '| parameter | default | unit | range | meaning |', '| --- | --- | --- | --- | --- |']
+    for i in infos(klass):
+        rng = f'{i.low:g} … {i.high:g}' if i.low is not None else ''
+        ro = ' (read-only)' if i.read_only else ''
+        default = _yaml_value(i.default)
+        if isinstance(i.default, float):
+            default = f'{i.default:.10g}'
+        elif isinstance(i.default, tuple):
+            default = '[' + ', '.join(f'{v:.10g}' for v in i.default) + ']'
+        out.append(f'| `{i.name}` | {default} | {i.unit} | {rng} | {i.doc}{ro} |')
+    out.append('')
     return '\n'.join(out)

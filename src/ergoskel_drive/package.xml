@@ -17,6 +17,7 @@
   <!-- canopen has no rosdep key: pip (requirements.txt) -->
   <exec_depend>python3-can</exec_depend>
 
+  <test_depend>ergoskel_control</test_depend>
   <test_depend>ergoskel_runtime</test_depend>
   <test_depend>python3-pytest</test_depend>
 

@@ -111,7 +111,7 @@ NODES = {  # by node name, in the order a composed process makes them
     'safety': NodeInterfaces(
         'ergoskel_control', publishes=(SAFETY_COMMAND, DIAGNOSTICS),
         subscribes=(ESTOP, MOTOR_ELECTRICAL, CURRENT_COMMAND, INSOLE_VOLTAGE, INSOLE_FORCES,
-                    INSOLE_LOAD, INSOLE_COP, JOINT_STATES),
+                    INSOLE_LOAD, INSOLE_COP, JOINT_STATES, DIAGNOSTICS),
         serves=(REARM_SERVICE,)),
     'motor': NodeInterfaces('ergoskel_motor_sim', publishes=(MOTOR_JOINT, MOTOR_ELECTRICAL),
                             subscribes=(SAFETY_COMMAND,)),

@@ -166,7 +166,8 @@ def test_check_keystore_reads_the_enclave_rcl_would(tmp_path, monkeypatch):
     monkeypatch.setenv('ROS_SECURITY_ENABLE', 'true')
     line = S.check_keystore([Safety], args)
     assert line.startswith('enclave /ergoskel/loop (ROS_SECURITY_KEYSTORE=')
-    assert 'may not publish /diagnostics:' in line and '\n' not in line
+    # both of /diagnostics refused: its publishing and (for a drive's faults) its reading
+    assert 'may not publish /diagnostics (and 1 more):' in line and '\n' not in line
     assert 'has no permissions' in S.check_keystore([Safety], ['x', '--ros-args', '-e', '/nope'])
     monkeypatch.setenv('ROS_SECURITY_ENCLAVE_OVERRIDE', '/other')  # rcl: the override wins
     assert 'enclave /other ' in S.check_keystore([Safety], args)

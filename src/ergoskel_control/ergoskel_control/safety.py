@@ -67,6 +67,7 @@ class Fault(enum.IntFlag):
     OVER_SPEED = 1 << 12        # motor shaft speed beyond max_motor_speed_rad_s
     COMMAND_INVALID = 1 << 13   # non-finite controller command
     ESTOP = 1 << 14             # emergency stop
+    DRIVE = 1 << 15             # the motor's drive reported a fault (ergoskel_drive)
 
 
 def fault_names(bits: int) -> list[str]:
@@ -92,6 +93,8 @@ def describe(bits: int, p: SafetyParams) -> str:
         Fault.OVER_SPEED: f'motor speed beyond {p.max_motor_speed_rad_s:g} rad/s',
         Fault.COMMAND_INVALID: 'the controller command is not finite',
         Fault.ESTOP: 'emergency stop',
+        Fault.DRIVE: 'the motor drive reported a fault (ergoskel/drive on /diagnostics says '
+                     'which)',
     }
     return '; '.join(say[f] for f in Fault if bits & f)
 

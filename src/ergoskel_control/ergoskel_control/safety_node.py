@@ -6,6 +6,7 @@
     /motor/electrical (answer to k-1)          ─┘     z hip flexion rad)
     /safety/estop (std_msgs/Bool, true = stop)  ──> /diagnostics (DiagnosticArray: every trip
     /safety/rearm (std_srvs/Trigger service)          and re-arm, and the state once a second)
+    /diagnostics (ergoskel/drive: a CiA 402 drive's faults) ─┘
 
 Sample k is judged once the drive has answered k-1, as in the replay (or,
 past ``loop_max_wait_samples`` queued samples, on its newest answer). A
@@ -73,6 +74,9 @@ class SafetyNode(Node):
         subscribe(self, PointStamped, C.INSOLE_COP,
                   lambda ms: self.on_inputs('cop', ms, lambda m: m.point.x))
         subscribe(self, JointState, C.JOINT_STATES, self.on_joints)
+        # A CiA 402 drive in the motor's place says on /diagnostics when it has failed.
+        self.drive_fault = 0  # Fault.DRIVE while the drive's last word was a fault
+        subscribe(self, DiagnosticArray, C.DIAGNOSTICS, self.on_diagnostics, COMMAND_QOS)
         self.create_service(Trigger, C.REARM_SERVICE, self.on_rearm)
         p = self.params.config
         self.create_timer(max(p.stale_timeout_s / 2.0, p.sample_period_s), self.watchdog)
@@ -100,6 +104,13 @@ class SafetyNode(Node):
             v = m.vector
             released += self.gate.measurement(stamp_ns(m), (v.x, v.y, v.z))
         self.act(released)
+
+    def on_diagnostics(self, msgs):
+        for status in (s for m in msgs for s in m.status if s.name == C.DRIVE_STATUS_NAME):
+            failed = status.level == DiagnosticStatus.ERROR
+            if failed and not self.drive_fault:
+                self.get_logger().error(f'drive fault: {status.message}')
+            self.drive_fault = int(Fault.DRIVE) if failed else 0
 
     def check(self, samples):
         """Fault bits of complete readings, one sample at a time in plain floats, then on to
@@ -133,7 +144,7 @@ class SafetyNode(Node):
                       measured if measured is not None else (0.0, 0.0, 0.0))
 
     def step(self, t, command, faults, torso, hip, hip_rate, measured):
-        current = self.sup.step(t, command, faults, torso, *measured)
+        current = self.sup.step(t, command, faults | self.drive_fault, torso, *measured)
         v = self.command_out.msg.vector
         v.x, v.y, v.z = float(current), float(hip_rate), float(hip)
         self.command_out.publish(t)

@@ -43,7 +43,8 @@ def rig(ros):
                   {C.CURRENT_COMMAND: Vector3Stamped, C.INSOLE_VOLTAGE: PointCloud2,
                    C.INSOLE_FORCES: PointCloud2, C.INSOLE_LOAD: WrenchStamped,
                    C.INSOLE_COP: PointStamped, C.JOINT_STATES: JointState,
-                   C.MOTOR_ELECTRICAL: Vector3Stamped, C.ESTOP: Bool})
+                   C.MOTOR_ELECTRICAL: Vector3Stamped, C.ESTOP: Bool,
+                   C.DIAGNOSTICS: DiagnosticArray})
     yield node, probe
     probe.close()
 
@@ -87,6 +88,28 @@ def test_a_saturated_sensor_trips_and_says_so_on_diagnostics(rig):
     assert probe.wait_for(C.SAFETY_COMMAND, 1)[0].vector.x == 0.0
     probe.spin_until(lambda: any(s.level == DiagnosticStatus.ERROR and 'saturated' in s.message
                                  for m in probe.got[C.DIAGNOSTICS] for s in m.status))
+
+
+def test_a_drive_fault_on_diagnostics_trips_the_supervisor(rig):
+    node, probe = rig
+    sample(probe, 1, 5.0)
+    assert probe.wait_for(C.SAFETY_COMMAND, 1)[0].vector.x > 0.0
+    answer(probe, 1, 0.1)
+    fault = DiagnosticStatus(level=DiagnosticStatus.ERROR, name=C.DRIVE_STATUS_NAME,
+                             message='emcy: EMCY 0x2310 from drive node 2: over-current')
+    probe.publish(C.DIAGNOSTICS, DiagnosticArray(status=[fault]))
+    probe.spin_until(lambda: node.drive_fault)
+    sample(probe, 2, 5.0)
+    probe.wait_for(C.SAFETY_COMMAND, 2)
+    assert node.sup.latched & Fault.DRIVE
+    probe.spin_until(lambda: any(s.name == C.SAFETY_STATUS_NAME and 'motor drive' in s.message
+                                 for m in probe.got[C.DIAGNOSTICS] for s in m.status))
+    # The drive enabled again says OK: the fault bit clears, the trip stays latched.
+    other = DiagnosticStatus(level=DiagnosticStatus.OK, name=C.DRIVE_STATUS_NAME,
+                             message='active: the drive follows the supervisor')
+    probe.publish(C.DIAGNOSTICS, DiagnosticArray(status=[other]))
+    probe.spin_until(lambda: not node.drive_fault)
+    assert node.sup.latched & Fault.DRIVE
 
 
 def test_the_watchdog_ramps_to_zero_when_samples_stop(rig):

@@ -76,6 +76,13 @@ def test_a_drive_fault_mid_lift_zeroes_the_current_and_the_summary_says_why(tmp_
     torque = sig['joint_torque_nm']
     assert max(abs(t) for t in torque[at + 1:]) < 0.1 * max(abs(t) for t in torque[:at])
     assert not math.isnan(current[at])
+    # The supervisor trips on it too, with the reason, and holds its command at zero.
+    from ergoskel_control.safety import Fault
+    assert not sig['fault_bits'][at - 1] & Fault.DRIVE
+    assert all(b & Fault.DRIVE for b in sig['fault_bits'][at + 2:])
+    trip = [e for e in sig['safety_events'] if e.kind == 'trip'][0]
+    assert trip.faults == Fault.DRIVE and 'the motor drive reported a fault' in trip.message
+    assert sig['safe_current_a'][-1] == 0.0
 
 
 class Recording(DrivePlant):

@@ -274,6 +274,8 @@ def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
     motor = DcMotor(params.motor) if motor is None else motor
     p_loop = params
     pid_step, sup_step, motor_step = pid.step, sup.step, motor.step
+    reports = hasattr(motor, 'fault')  # a drive says when it has failed; the model never does
+    drive_fault = 0  # Fault.DRIVE once the drive has reported one, for the next sample
     tau_meas = i_cmd = i_meas = v_meas = w_meas = 0.0
     i_applied = None  # what the drive got at the last tick: the PID's integrator tracks it
     todo = [(k, ev) for k, ev in zip(at.tolist(), schedule) if ev.node not in MEMORYLESS]
@@ -299,13 +301,16 @@ def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
         else:
             err[k] = math.nan
         current_cmd[k] = i_cmd
-        i_safe = i_applied = safe[k] = sup_step(t, i_cmd, f, torso, i_meas, v_meas, w_meas)
+        i_safe = i_applied = safe[k] = sup_step(t, i_cmd, f | drive_fault, torso, i_meas,
+                                                v_meas, w_meas)
         state[k], seen[k] = sup.state, sup.last_faults
         out = motor_step(i_safe, hip_rate)
         tau_meas = measured[k] = out.joint_torque_nm
         i_meas = current[k] = out.current_a
         v_meas = voltage_out[k] = out.voltage_v
         w_meas = speed[k] = out.motor_speed_rad_s
+        if reports:
+            drive_fault = 0 if motor.fault is None else int(Fault.DRIVE)
 
     spring = sig['spring_torque_nm']
     device_moment = 2.0 * (spring + measured)  # both sides of the device

@@ -131,6 +131,7 @@ class Drive:
         self.fault: DriveFault | None = None   # the first fault since enable: it decides
         self.faults: list[DriveFault] = []      # every fault seen, in order
         self._answered = threading.Event()
+        self._silent = False  # faulted and not answering: send, but do not wait
         self._heartbeat_at = None   # monotonic time of the drive's last heartbeat
         self._heard_at = None       # ... of any frame from the drive
         self._heartbeat_task = None
@@ -184,7 +185,7 @@ class Drive:
     def enable(self) -> None:
         """Walk the state machine to OPERATION ENABLED (fault reset first if faulted);
         raises :class:`DriveFault`, kept in :attr:`fault` too, if it cannot."""
-        self.fault = None
+        self.fault, self._silent = None, False
         target = S.ENABLED
         for _ in range(8):  # at most: fault reset, shutdown, switch on, enable, and retries
             state = self._state()
@@ -248,6 +249,21 @@ class Drive:
             word = State402.CW_OPERATION_ENABLED
         was = self.fault
         answer = None
+        if self.fault is not None and self._silent:
+            # A faulted drive that has missed an answer: waiting out the SYNC window every
+            # sample would stall the loop for nothing, so until it is enabled again its
+            # answer is the one that came since the last SYNC, if any (a sample late).
+            answered = self._answered.is_set()
+            try:
+                self._send(word, 0)
+            except DriveFault:
+                return None
+            if answered:
+                return self._answer()
+            heard = self._heard_at
+            if heard is None or time.monotonic() - heard > self.params.heartbeat_timeout_s:
+                self._missed(time.monotonic())  # now the bus has been quiet for long enough
+            return None
         try:
             answer = self._exchange(word, self._torque_permille(current_a))
             self._check_heartbeat()
@@ -262,37 +278,39 @@ class Drive:
 
     def _stop_now(self) -> None:
         """Quick stop and zero torque, without waiting for an answer."""
-        rx = self.node.rpdo[1]
-        rx['Controlword'].raw = State402.CW_QUICK_STOP
-        rx['Target torque'].raw = 0
         try:
-            rx.transmit()
-            self.network.sync.transmit()
-        except Exception:  # noqa: BLE001 - a bus that cannot send: the drive's deadlines stop it
-            pass
+            self._send(State402.CW_QUICK_STOP, 0)
+        except DriveFault:
+            pass  # a bus that cannot send: the drive's own deadlines stop it
 
     def _torque_permille(self, current_a: float) -> int:
         if not math.isfinite(current_a):
             return 0
         return clip16(1e3 * self.motor.kt_nm_per_a * current_a / self.rated_torque_nm)
 
-    def _exchange(self, controlword: int, torque_permille: int) -> Answer:
-        """RPDO out, SYNC, wait for the last TPDO of the answer."""
+    def _send(self, controlword: int, torque_permille: int) -> None:
+        """RPDO out, then SYNC: the drive applies the RPDO at the SYNC."""
         rx = self.node.rpdo[1]
         rx['Controlword'].raw = controlword
         rx['Modes of operation'].raw = S.CST
         rx['Target torque'].raw = torque_permille
         self._answered.clear()
-        sent = time.monotonic()
         try:
             rx.transmit()
             self.network.sync.transmit()
         except Exception as e:  # python-can's CanError and OS errors of a real interface
             self._trip('bus_error', f'cannot send on {self.params.interface}:'
                                     f'{self.params.channel}: {e}')
+            self._silent = True
             raise self.fault from None
+
+    def _exchange(self, controlword: int, torque_permille: int) -> Answer:
+        """RPDO out, SYNC, wait for the last TPDO of the answer."""
+        sent = time.monotonic()
+        self._send(controlword, torque_permille)
         if not self._answered.wait(self.params.sync_window_s):
             self._missed(sent)
+            self._silent = True
             raise self.fault
         return self._answer()
 

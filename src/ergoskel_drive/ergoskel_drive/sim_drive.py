@@ -66,7 +66,7 @@ class SimulatedDrive:
         self.master_heartbeat = None            # monotonic time of the commander's last one
         self.last_rpdo = None                   # monotonic time of the last RPDO
         self.quiet = False                      # off the bus: answers nothing
-        self.answer_delay_s = 0.0               # a late answer to SYNC (overrun)
+        self.answer_delay_s = 0.0               # the next answer to SYNC this late (overrun)
         self.emcys: list[int] = []              # EMCY codes sent, in order
         self.syncs = 0
         self.node.add_write_callback(self._on_write)
@@ -96,8 +96,9 @@ class SimulatedDrive:
                 self._fault(S.EMCY_FOLLOWING_ERROR)
             elif fault == 'disable':  # the power stage drops out (say, a safe torque off input)
                 self._zero(S.DISABLED)
-            elif fault == 'overrun':
-                self.answer_delay_s = 0.02
+            elif fault == 'overrun':  # the next answer after its SYNC window (0x1007)
+                window_s = self.node.sdo['Synchronous window length'].raw * 1e-6
+                self.answer_delay_s = 2.0 * window_s + 0.005
             elif fault == 'quiet':
                 self.quiet = True
                 self.node.nmt.stop_heartbeat()
@@ -160,7 +161,7 @@ class SimulatedDrive:
                              if self.state == S.ENABLED and self.mode == S.CST else 0.0)
             self.out = self.motor.step(self.demand_a, self.hip[1])
             self.syncs += 1
-            delay = self.answer_delay_s
+            delay, self.answer_delay_s = self.answer_delay_s, 0.0  # one late answer
             if delay:
                 time.sleep(delay)
             self._answer()

@@ -195,7 +195,7 @@ def test_a_lost_heartbeat(bus):
 
 def test_a_sync_overrun(bus):
     drive_of, sim = bus
-    d = drive_of(sync_window_s=0.01)  # the simulated overrun answers 20 ms late
+    d = drive_of(sync_window_s=0.01)  # the simulated overrun answers 25 ms late
     d.configure()
     d.enable()
     d.cycle(2.0)

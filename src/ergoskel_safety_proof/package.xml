@@ -9,6 +9,7 @@
 
   <exec_depend>ergoskel_control</exec_depend>
   <exec_depend>ergoskel_runtime</exec_depend>
+  <exec_depend>ergoskel_drive</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
 

@@ -192,7 +192,8 @@ def _fault_sweep(args) -> int:
     from ergoskel_runtime.graph import GraphParams
 
     bags = _lift_bags(args.bags)
-    results = sweep(bags, GraphParams.from_yaml(args.params), args.jobs, args.scheduler)
+    results = sweep(bags, GraphParams.from_yaml(args.params), args.jobs, args.scheduler,
+                    drive=args.drive == 'canopen')
     print(format_table(results))
     return 1 if any(r.violations for r in results) else 0
 
@@ -480,6 +481,10 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('bags', type=_input,
                    nargs='*', help='bag folders (default: the lift bags in ./bags)')
     p.add_argument('--params', type=_input, help='ROS 2 parameter YAML (the file the nodes read)')
+    p.add_argument('--drive', choices=('sim', 'canopen'), default='sim',
+                   help='canopen: every run through the CiA 402 drive and its simulator, and '
+                        "the drive's own faults added (over-current, following error, out of "
+                        'operation enabled, SYNC overrun, a quiet bus)')
     _sweep_options(p)
     p.set_defaults(func=_fault_sweep)
 

@@ -107,6 +107,12 @@ class DrivePlant:
         if self.sim is not None:
             self.sim.motor.set_params(motor)
 
+    def inject(self, fault: str) -> None:
+        """Make the simulated drive fail (``sim_drive.FAULTS``); a real one cannot be told."""
+        if self.sim is None:
+            raise ValueError(f'drive fault {fault!r}: only the simulated drive takes them')
+        self.sim.inject(fault)
+
     def step(self, current_cmd_a: float, hip_velocity_rad_s: float,
              hip_rad: float = 0.0) -> MotorSample:
         """Command ``current_cmd_a`` (A) for one sample while the hip is at ``hip_rad`` and

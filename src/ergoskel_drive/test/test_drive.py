@@ -254,3 +254,9 @@ def test_the_drive_quick_stops_when_its_commander_stops(bus, how, code):
     assert sim.current_a == pytest.approx(0.0, abs=1e-6)
     assert sim.state == S.DISABLED
     assert wait_until(lambda: d.fault is not None and d.fault.kind == 'emcy')
+
+
+def test_the_replay_knows_every_fault_the_simulated_drive_can_have():
+    from ergoskel_drive.sim_drive import FAULTS
+    from ergoskel_runtime.faults import DRIVE_FAULTS
+    assert DRIVE_FAULTS == FAULTS

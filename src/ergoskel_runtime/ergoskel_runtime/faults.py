@@ -18,6 +18,12 @@ trial's first insole sample); TARGET is ``insole`` (/insole/right/voltage) or
 ``param:pid.kp=10.0@2.0``          a parameter set mid-run, as ``ros2 param set`` would
                                    (so ``kp=10``, an integer for a double, is refused)
 ``estop@2.0`` / ``rearm@4.0``      the user's emergency stop and deliberate re-arm
+``drive:over_current@2.0``         the CiA 402 drive fails as a real one can (with
+                                   ``--drive canopen`` only): ``over_current`` or
+                                   ``following_error`` (an EMCY), ``disable`` (out of
+                                   operation enabled), ``overrun`` (a late answer to
+                                   SYNC), ``quiet`` (off the bus), ``heartbeat`` (its
+                                   heartbeat stops; found in wall time, not sample time)
 =================================  ======================================================
 
 The graph reads the faulted topics; the simulated motor still moves with the
@@ -58,6 +64,9 @@ _SIGNAL = re.compile(r'^(?P<kind>[a-z]+):(?P<target>[a-z]+)@(?P<start>[-+0-9.eE]
 _PARAM = re.compile(r'^param:(?P<node>[a-z_]+)\.(?P<name>[a-z0-9_]+)=(?P<value>[^@]+)'
                     r'@(?P<start>[-+0-9.eE]+)$')
 _EVENT = re.compile(r'^(?P<kind>estop|rearm)@(?P<start>[-+0-9.eE]+)$')
+_DRIVE = re.compile(r'^drive:(?P<fault>[a-z_]+)@(?P<start>[-+0-9.eE]+)$')
+# What the simulated drive can do (ergoskel_drive.sim_drive.FAULTS, which a test keeps equal).
+DRIVE_FAULTS = ('heartbeat', 'over_current', 'following_error', 'disable', 'overrun', 'quiet')
 
 
 class FaultError(ValueError):
@@ -111,12 +120,19 @@ class FaultSpec:
                            values=((m['name'], value),))
             if m := _EVENT.match(text):
                 return cls(text, m['kind'], _seconds(m['start'], 'the start'))
+            if m := _DRIVE.match(text):
+                if m['fault'] not in DRIVE_FAULTS:
+                    raise FaultError(f'unknown drive fault {quote(m["fault"])}; known: '
+                                     f'{listing(DRIVE_FAULTS)}')
+                return cls(text, 'drive', _seconds(m['start'], 'the start'),
+                           values=(m['fault'],))
         except (ValueError, yaml.YAMLError) as exc:  # FaultError and float() alike
             raise FaultError(f'fault {quote(text)}: {" ".join(str(exc).split())}') from None
         except RecursionError:
             raise FaultError(f'fault {quote(text)}: its value nests too deeply') from None
         raise FaultError(f'fault {quote(text)}: expected KIND:insole|joints@START+SPAN, '
-                         f'param:NODE.NAME=VALUE@START, estop@START or rearm@START')
+                         f'param:NODE.NAME=VALUE@START, estop@START, rearm@START or '
+                         f'drive:FAULT@START')
 
 
 def _seconds(text: str, what: str) -> float:
@@ -210,6 +226,8 @@ def inject(inputs: dict, faults, params: GraphParams) -> tuple[dict, tuple[Sched
             except ParamError as exc:
                 raise ParamError(f'fault {quote(spec.text)}: refused: {exc}') from None
             schedule.append(Scheduled(at, 'param', spec.node, spec.values))
+        elif spec.kind == 'drive':
+            schedule.append(Scheduled(at, 'drive', values=spec.values))
         else:
             schedule.append(Scheduled(at, spec.kind))
     return sensed, tuple(schedule)

@@ -106,12 +106,13 @@ class GraphParams:
 
 @dataclasses.dataclass(frozen=True)
 class Scheduled:
-    """What happens at a stamp during a run: a parameter change, an e-stop or a re-arm."""
+    """What happens at a stamp during a run: a parameter change, an e-stop, a re-arm, or a
+    drive's fault."""
 
     stamp_ns: int
-    kind: str               # 'param' | 'estop' | 'rearm'
+    kind: str               # 'param' | 'estop' | 'rearm' | 'drive'
     node: str = ''
-    values: tuple = ()      # ((name, value), ...) for 'param'
+    values: tuple = ()      # ((name, value), ...) for 'param'; (fault,) for 'drive'
 
 
 def _in_stamp_order(cols: dict) -> tuple[dict, np.ndarray]:
@@ -290,6 +291,8 @@ def run(inputs: dict, params: GraphParams, schedule: tuple[Scheduled, ...] = (),
                 sup.estop(t)
             elif ev.kind == 'rearm':
                 sup.rearm(t)
+            elif ev.kind == 'drive':
+                motor.inject(*ev.values)
             else:
                 p_loop = p_loop.updated(ev.node, dict(ev.values))
                 # Safety parameters are all read-only: updated() refuses them.

@@ -273,7 +273,7 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
     """:func:`replay`, returning the summary, every signal, and the bag's clean inputs;
     ``with_view=False`` leaves out what a viewer draws (the URDF, /tf, the markers, the
     lift strip): the replay as it was before them."""
-    from .faults import inject
+    from .faults import FaultError, inject
 
     bag, out = Path(bag), check_new(out, 'output folder')  # before any work
     params = params or GraphParams()
@@ -282,6 +282,8 @@ def replay_signals(bag: str | Path, out: str | Path, params: GraphParams | None 
         dt_s = check_inputs(bag, inputs)
         params = at_bag_rate(params, bag, dt_s)
         sensed, schedule = inject(inputs, faults, params)
+        if plant is None and any(f.kind == 'drive' for f in faults):
+            raise FaultError('drive faults need the drive: --drive canopen')
         motor = None
         if plant is not None:
             motor = stack.enter_context(contextlib.closing(plant(params.motor)))

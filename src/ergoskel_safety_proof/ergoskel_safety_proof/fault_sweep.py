@@ -53,6 +53,10 @@ PARAM_FAULTS = [
     'param:pid.current_limit_a=100.0@{t}', 'param:required_torque.load_mass_kg=50.0@{t}',
     'param:hd.epsilon_m=10.0@{t}', 'param:motor.supply_voltage_v=400.0@{t}',
 ]
+# With the CiA 402 drive in the loop (--drive canopen): what a real drive does wrong.
+# Its lost heartbeat is found in wall time, which a replay does not keep: test_drive.py.
+DRIVE_FAULTS = ['drive:over_current@{t}', 'drive:following_error@{t}', 'drive:disable@{t}',
+                'drive:overrun@{t}', 'drive:quiet@{t}']
 COMBINED = [
     ('estop@{t}',), ('estop@{t}', 'rearm@{t1}'),
     ('dropout:joints@{t}+0.3', 'nan:insole@{t1}+0.05'),
@@ -71,6 +75,8 @@ def detection_delay_s(spec: FaultSpec, params: GraphParams) -> float | None:
         return params.safety.stale_timeout_s
     if spec.kind == 'freeze':
         return params.safety.frozen_timeout_s
+    if spec.kind == 'drive':
+        return 0.002  # the EMCY or statusword comes with the next answer, or the one after
     return 0.001  # noticed at the next tick
 
 
@@ -150,28 +156,37 @@ def bag_violations(out_dir: Path, sig: dict, params: GraphParams) -> list[str]:
     return problems
 
 
-def plan(task: tuple[Path, GraphParams]) -> list[tuple[str, ...]]:
-    """The fault sets tried on one bag, timed from its own command peak."""
+def plan(task: tuple[Path, GraphParams, bool]) -> list[tuple[str, ...]]:
+    """The fault sets tried on one bag, timed from its own command peak (with the drive's
+    own faults when the drive is in the loop)."""
     from ergoskel_runtime.graph import run
-    bag, params = task
+    bag, params, drive = task
     inputs, dt_s = trial_inputs(bag)
     sig = run(inputs, at_bag_rate(params, bag, dt_s))  # not 1 kHz always
     t = (sig['stamp_ns'] - sig['stamp_ns'][0]) * 1e-9
     tp = float(t[int(np.argmax(sig['command_torque_nm']))])
     fmt = {'t': f'{tp:.3f}', 't0': f'{max(tp - 0.5, 0.0):.3f}', 't1': f'{tp + 0.5:.3f}'}
-    sets = [(f.format(**fmt),) for f in SIGNAL_FAULTS + PARAM_FAULTS]
+    sets = [(f.format(**fmt),) for f in SIGNAL_FAULTS + PARAM_FAULTS
+            + (DRIVE_FAULTS if drive else [])]
     sets += [tuple(f.format(**fmt) for f in combo) for combo in COMBINED]
     return sets
 
 
-def _one_run(task: tuple[Path, tuple[str, ...], GraphParams]) -> RunResult:
+def drive_plant(motor):
+    """The CiA 402 drive and its simulator, with a replay's deadlines."""
+    from ergoskel_drive.plant import DrivePlant, replay_params
+    return DrivePlant(replay_params(), motor)
+
+
+def _one_run(task: tuple[Path, tuple[str, ...], GraphParams, bool]) -> RunResult:
     """Replay one bag with one fault set, write its output bag, check everything."""
-    bag, texts, params = task
+    bag, texts, params, drive = task
     specs = [FaultSpec.parse(x) for x in texts]
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / 'out'
         summary, sig, clean = replay_signals(bag, out, params, faults=specs,
-                                             with_figures=False)
+                                             with_figures=False,
+                                             plant=drive_plant if drive else None)
         p = params.with_sample_period(1.0 / summary['sample_rate_hz'])
         found = violations(sig, clean, specs, p) + bag_violations(out, sig, p)
         written = json.loads((out / 'summary.json').read_text())
@@ -181,14 +196,16 @@ def _one_run(task: tuple[Path, tuple[str, ...], GraphParams]) -> RunResult:
 
 
 def sweep(bags: Sequence[Path], params: GraphParams | None = None, jobs: int | None = None,
-          scheduler: str | None = None) -> list[RunResult]:
+          scheduler: str | None = None, drive: bool = False) -> list[RunResult]:
     """Every bag with every fault set, run as :class:`ergoskel_runtime.sweep.Runner` sends them
-    (``jobs`` processes, default every core, or the Dask ``scheduler``)."""
+    (``jobs`` processes, default every core, or the Dask ``scheduler``); with ``drive``,
+    through the CiA 402 drive and its simulator (``--drive canopen``), its faults added."""
     params = params or GraphParams()
     bags = [Path(bag).absolute() for bag in bags]
     with Runner(jobs, scheduler, 'fault sweep') as runner:
-        plans = runner.map(plan, [(bag, params) for bag in bags])
-        tasks = [(bag, texts, params) for bag, sets in zip(bags, plans) for texts in sets]
+        plans = runner.map(plan, [(bag, params, drive) for bag in bags])
+        tasks = [(bag, texts, params, drive) for bag, sets in zip(bags, plans)
+                 for texts in sets]
         return runner.map(_one_run, tasks)
 
 

@@ -34,6 +34,19 @@ def test_every_fault_on_every_trial_breaks_no_guarantee(capsys):
     assert [r for r in results if r.violations] == []
 
 
+def test_each_fault_of_the_drive_mid_lift_breaks_no_guarantee():
+    """`ergoskel fault-sweep --drive canopen`'s own faults on the stoop, through the CiA 402
+    drive and its simulator: each trips the supervisor and zeroes the current in time."""
+    from ergoskel_safety_proof.fault_sweep import DRIVE_FAULTS, _one_run, plan
+
+    sets = plan((BAGS[0], GraphParams(), True))
+    drive_sets = [s for s in sets if s[0].startswith('drive:')]
+    assert len(drive_sets) == len(DRIVE_FAULTS) == 5
+    for texts in drive_sets:
+        result = _one_run((BAGS[0], texts, GraphParams(), True))
+        assert result.ticks == 7800 and result.violations == [], texts
+
+
 @pytest.fixture(scope='module')
 def clean():
     return read_topics(BAGS[0], T.REQUIRED_INPUTS)

@@ -136,6 +136,7 @@ class Drive:
         self._heard_at = None       # ... of any frame from the drive
         self._heartbeat_task = None
         self._enabled = False
+        self._running = False  # configured: PDOs mapped, NMT operational
 
     # --- lifecycle ------------------------------------------------------------------------
 
@@ -181,6 +182,7 @@ class Drive:
             if tpdo.enabled:
                 tpdo.add_callback(self._on_tpdo)
         self._last_tpdo = max(n for n, m in node.tpdo.map.items() if m.enabled)
+        self._running = True
 
     def enable(self) -> None:
         """Walk the state machine to OPERATION ENABLED (fault reset first if faulted);
@@ -206,8 +208,8 @@ class Drive:
     def disable(self) -> None:
         """Zero torque for one cycle, then shutdown: the power stage stops driving current."""
         self._enabled = False
-        if self.node is None:
-            return
+        if not self._running:
+            return  # never configured: its power stage was never on
         try:
             self._exchange(State402.CW_OPERATION_ENABLED, 0)
             self._exchange(State402.CW_SHUTDOWN, 0)
@@ -215,6 +217,7 @@ class Drive:
             pass  # a drive that does not answer is stopped by its own deadlines
 
     def close(self) -> None:
+        self._running = False
         if self._heartbeat_task is not None:
             self._heartbeat_task.stop()
             self._heartbeat_task = None

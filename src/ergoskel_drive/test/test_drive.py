@@ -233,6 +233,7 @@ def test_no_drive_on_the_bus():
     d = Drive(DriveParams(channel='ergoskel_test_empty', node_id=9, find_timeout_s=0.2, **FAST))
     with pytest.raises(DriveFault) as e:
         d.configure()
+    d.disable()  # nothing to switch off, and no PDO map to send it with: a no-op
     d.close()
     assert e.value.kind == 'not_found' and 'drive node 9' in str(e.value)
 

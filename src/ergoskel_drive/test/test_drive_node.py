@@ -3,6 +3,7 @@ its lifecycle through the same services `ros2 lifecycle set` calls, zero current
 is not active, the drive's answers on the motor's topics, and a drive fault on /diagnostics."""
 
 import itertools
+import os
 
 import pytest
 
@@ -23,6 +24,7 @@ from ergoskel_drive import cia402 as S  # noqa: E402
 from ergoskel_drive.drive_node import DriveNode  # noqa: E402
 
 CHANNELS = itertools.count()
+OWN_DOMAIN = 150 + os.getpid() % 80
 OUTPUTS = {C.MOTOR_JOINT: JointState, C.MOTOR_ELECTRICAL: Vector3Stamped,
            C.DIAGNOSTICS: DiagnosticArray}
 
@@ -59,7 +61,9 @@ def graph():
                   'heartbeat_timeout_s': 0.2, 'rpdo_timeout_s': 0.2, 'sync_window_s': 0.05,
                   'stop_ramp_s': 0.01, **params}
         args = ['--ros-args'] + [a for k, v in values.items() for a in ('-p', f'{k}:={v}')]
-        rclpy.init(args=args)
+        # A domain of its own: the launch tests' graphs, run beside it by colcon test,
+        # publish the motor's topics and the supervisor's command too.
+        rclpy.init(args=args, domain_id=OWN_DOMAIN)
         node = DriveNode()
         probe = Probe(node, OUTPUTS, {C.SAFETY_COMMAND: Vector3Stamped})
         made.append(probe)
@@ -71,14 +75,23 @@ def graph():
     rclpy.try_shutdown()
 
 
+def answer_at(probe, topic, t):
+    """The node's message on ``topic`` stamped ``t`` (another graph on the same domain may
+    publish there too, at other stamps)."""
+    probe.spin_until(lambda: any(stamp_ns(m) == t for m in probe.got[topic]))
+    return next(m for m in probe.got[topic] if stamp_ns(m) == t)
+
+
 def command(probe, t, current_a, hip=0.2, rate=0.0):
-    """One supervisor command; the drive's answer on both topics."""
-    n = len(probe.got[C.MOTOR_ELECTRICAL])
+    """One supervisor command; the drive's answer on both topics, at its stamp."""
     probe.publish(C.SAFETY_COMMAND, vector(t, C.HIP_FRAME, x=current_a, y=rate, z=hip))
-    el = probe.wait_for(C.MOTOR_ELECTRICAL, n + 1)[n]
-    js = probe.wait_for(C.MOTOR_JOINT, n + 1)[n]
-    assert stamp_ns(el) == stamp_ns(js) == t
-    return el.vector.x, js
+    el = answer_at(probe, C.MOTOR_ELECTRICAL, t)
+    return el.vector.x, answer_at(probe, C.MOTOR_JOINT, t)
+
+
+def off(current_a):
+    """No current: the armature's, decaying through its inductance, or the one published."""
+    return abs(current_a) < 1e-9
 
 
 def statuses(probe):
@@ -95,7 +108,7 @@ def test_configure_activate_deactivate_activate_and_zero_current_while_not_activ
     # Inactive: every command is answered, with no current, however large.
     for _ in range(5):
         current, js = command(probe, next(t), 6.0, hip=0.25)
-        assert current == 0.0 and sim.current_a == 0.0
+        assert off(current) and off(sim.current_a)
     assert js.position[0] == pytest.approx(0.25, abs=1e-5)  # the drive's encoder
     assert sim.state != S.ENABLED
 
@@ -106,10 +119,10 @@ def test_configure_activate_deactivate_activate_and_zero_current_while_not_activ
     assert js.effort[0] == pytest.approx(4.0 * 0.1157 * 60, abs=0.5)
 
     assert life.set(Transition.TRANSITION_DEACTIVATE) and life.state() == 'inactive'
-    assert sim.current_a == 0.0 and sim.state != S.ENABLED  # ramped down, power stage off
+    assert off(sim.current_a) and sim.state != S.ENABLED  # ramped down, power stage off
     for _ in range(5):
         current, _ = command(probe, next(t), 4.0)
-        assert current == 0.0
+        assert off(current)
 
     assert life.set(Transition.TRANSITION_ACTIVATE)  # mid-lift, on again
     for _ in range(30):
@@ -120,7 +133,7 @@ def test_configure_activate_deactivate_activate_and_zero_current_while_not_activ
     assert all(s.level != DiagnosticStatus.ERROR for s in statuses(probe))
 
     assert life.set(Transition.TRANSITION_ACTIVE_SHUTDOWN) and life.state() == 'finalized'
-    assert sim.current_a == 0.0
+    assert off(sim.current_a)
 
 
 def test_a_drive_fault_goes_to_diagnostics_and_the_current_to_zero(graph):
@@ -132,13 +145,13 @@ def test_a_drive_fault_goes_to_diagnostics_and_the_current_to_zero(graph):
     node.plant.sim.inject('over_current')
     probe.spin_until(lambda: node.plant.fault is not None)
     current, _ = command(probe, next(t), 4.0)
-    assert current == 0.0
+    assert off(current)
     probe.spin_until(lambda: any(s.level == DiagnosticStatus.ERROR for s in statuses(probe)))
     error = [s for s in statuses(probe) if s.level == DiagnosticStatus.ERROR][0]
     assert error.message.startswith('emcy: EMCY 0x2310') and 'over-current' in error.message
     assert {v.key: v.value for v in error.values} == {'fault': 'emcy'}
     for _ in range(5):
-        assert command(probe, next(t), 4.0)[0] == 0.0
+        assert off(command(probe, next(t), 4.0)[0])
     # Deactivate and activate again: a fault reset, and the drive follows once more.
     assert life.set(Transition.TRANSITION_DEACTIVATE) and life.set(Transition.TRANSITION_ACTIVATE)
     for _ in range(30):

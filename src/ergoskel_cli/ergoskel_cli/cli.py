@@ -35,10 +35,7 @@ def _replay(args) -> int:
     params = GraphParams.from_yaml(args.params)
     plant = None
     if args.drive == 'canopen':
-        from ergoskel_drive.plant import DrivePlant, replay_params
-
-        def plant(motor):  # noqa: E306 - made once the bag's sample period is known
-            return DrivePlant(replay_params(), motor)
+        from ergoskel_drive.plant import replay_plant as plant
     with PhaseBars() as bars:
         summary = replay(args.bag, args.out, params, None if args.quiet else bars, faults,
                          plant=plant)

@@ -58,6 +58,12 @@ def replay_params(**overrides) -> DriveParams:
                           'sync_window_s': 0.5, **overrides})
 
 
+def replay_plant(motor: MotorParams) -> DrivePlant:
+    """The drive and its simulator as a replay's motor (``graph.run``'s ``motor``, made by
+    ``replay_signals`` once the bag's sample period is known)."""
+    return DrivePlant(replay_params(), motor)
+
+
 class DrivePlant:
     """One drive, configured and enabled: the motor stepped one SYNC per :meth:`step`."""
 
@@ -75,7 +81,6 @@ class DrivePlant:
             net = self._sim_network = canopen.Network()
             net.connect(interface=params.interface, channel=params.channel)
             self.sim = SimulatedDrive(net, params.node_id, motor)
-        self.motor = motor
         self.drive = Drive(params, motor)
         self.answer: Answer | None = None  # the drive's last answer
         self._enable = False  # enable at the next step
@@ -103,7 +108,7 @@ class DrivePlant:
     def set_params(self, motor: MotorParams) -> None:
         """New motor parameters. Only the simulated motor has any that change while running
         (its supply and acceleration filter); a real drive's are its own."""
-        self.motor = self.drive.motor = motor
+        self.drive.motor = motor
         if self.sim is not None:
             self.sim.motor.set_params(motor)
 
@@ -140,7 +145,7 @@ class DrivePlant:
         at a time, then switch the power stage off; the drive stays configured."""
         self._enable = False
         current_a, rate, hip = self._last
-        period_s = self.motor.sample_period_s
+        period_s = self.drive.motor.sample_period_s
         steps = int(round(self.params.stop_ramp_s / period_s))
         if self.drive.fault is None and math.isfinite(current_a) and current_a != 0.0:
             for k in range(steps - 1, 0, -1):

@@ -16,8 +16,12 @@ class TopicDiff:
     samples: int       # in the recording under test
     matched: int       # of those, stamped as a sample of the reference
     missing: int       # reference samples the recording lacks
-    max_abs_diff: float  # over every signal of the topic, at matched samples (NaN = NaN)
-    fields: dict = dataclasses.field(default_factory=dict)  # signal -> its max |diff|
+    fields: dict         # signal -> its max |diff| at matched samples (NaN = NaN)
+
+    @property
+    def max_abs_diff(self) -> float:
+        """Over every signal of the topic."""
+        return max(self.fields.values(), default=0.0)
 
     def over(self, tolerance: float, tolerances: dict | None = None) -> list[str]:
         """The signals whose difference exceeds their tolerance: ``tolerances`` maps
@@ -41,8 +45,7 @@ def compare(recording, reference, topics=T.OUTPUT_TOPICS) -> list[TopicDiff]:
             both_nan = np.isnan(x) & np.isnan(y)
             d = np.where(both_nan, 0.0, np.abs(x - y))
             fields[sig] = float(np.max(np.where(np.isnan(d), np.inf, d))) if d.size else 0.0
-        out.append(TopicDiff(t.name, ta.size, common.size, tb.size - common.size,
-                             max(fields.values(), default=0.0), fields))
+        out.append(TopicDiff(t.name, ta.size, common.size, tb.size - common.size, fields))
     return out
 
 

@@ -172,21 +172,19 @@ def plan(task: tuple[Path, GraphParams, bool]) -> list[tuple[str, ...]]:
     return sets
 
 
-def drive_plant(motor):
-    """The CiA 402 drive and its simulator, with a replay's deadlines."""
-    from ergoskel_drive.plant import DrivePlant, replay_params
-    return DrivePlant(replay_params(), motor)
-
 
 def _one_run(task: tuple[Path, tuple[str, ...], GraphParams, bool]) -> RunResult:
     """Replay one bag with one fault set, write its output bag, check everything."""
     bag, texts, params, drive = task
     specs = [FaultSpec.parse(x) for x in texts]
+    plant = None
+    if drive:
+        from ergoskel_drive.plant import replay_plant as plant
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp) / 'out'
         summary, sig, clean = replay_signals(bag, out, params, faults=specs,
                                              with_figures=False,
-                                             plant=drive_plant if drive else None)
+                                             plant=plant)
         p = params.with_sample_period(1.0 / summary['sample_rate_hz'])
         found = violations(sig, clean, specs, p) + bag_violations(out, sig, p)
         written = json.loads((out / 'summary.json').read_text())

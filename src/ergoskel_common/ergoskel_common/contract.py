@@ -87,6 +87,7 @@ class NodeInterfaces(NamedTuple):
     subscribes: tuple = ()
     serves: tuple = ()   # services it offers
     calls: tuple = ()    # services it calls
+    managed: bool = False  # a lifecycle node: LIFECYCLE_SERVICES and LIFECYCLE_EVENTS too
 
 
 NODES = {  # by node name, in the order a composed process makes them
@@ -107,32 +108,54 @@ NODES = {  # by node name, in the order a composed process makes them
         calls=('/required_torque/get_parameters',)),  # the wearer the estimate models
     # The PID reads the supervisor's command only to track its integrator; the motor obeys it.
     'pid': NodeInterfaces('ergoskel_control', publishes=(CURRENT_COMMAND,),
-                          subscribes=(SAFETY_COMMAND, MOTOR_JOINT, TORQUE_COMMAND)),
+                          subscribes=(SAFETY_COMMAND, MOTOR_JOINT, TORQUE_COMMAND), managed=True),
     'safety': NodeInterfaces(
         'ergoskel_control', publishes=(SAFETY_COMMAND, DIAGNOSTICS),
         subscribes=(ESTOP, MOTOR_ELECTRICAL, CURRENT_COMMAND, INSOLE_VOLTAGE, INSOLE_FORCES,
                     INSOLE_LOAD, INSOLE_COP, JOINT_STATES, DIAGNOSTICS),
-        serves=(REARM_SERVICE,)),
+        serves=(REARM_SERVICE,), managed=True),
     'motor': NodeInterfaces('ergoskel_motor_sim', publishes=(MOTOR_JOINT, MOTOR_ELECTRICAL),
-                            subscribes=(SAFETY_COMMAND,)),
+                            subscribes=(SAFETY_COMMAND,), managed=True),
+    # The motor's stand-in on a device (the launch file's drive:=canopen): the motor's
+    # topics, and its CiA 402 drive's faults and states on /diagnostics.
+    'drive': NodeInterfaces('ergoskel_drive',
+                            publishes=(MOTOR_JOINT, MOTOR_ELECTRICAL, DIAGNOSTICS),
+                            subscribes=(SAFETY_COMMAND,), managed=True),
 }
-
-# The motor node's stand-in on a device (ergoskel_drive, a managed node): the motor's
-# topics, and its drive's faults and lifecycle on /diagnostics.
-DRIVE = NodeInterfaces('ergoskel_drive', publishes=(MOTOR_JOINT, MOTOR_ELECTRICAL, DIAGNOSTICS),
-                       subscribes=(SAFETY_COMMAND,))
 # What every managed (lifecycle) rclpy node has besides: its state services and events.
 LIFECYCLE_SERVICES = tuple('~/' + s for s in (
     'change_state', 'get_available_states', 'get_available_transitions', 'get_state',
     'get_transition_graph'))
 LIFECYCLE_EVENTS = '~/transition_event'
 
+MANAGED = tuple(name for name, n in NODES.items() if n.managed)
+
+# The node at the loop's end, by the launch file's ``drive:=``.
+DRIVES = {'sim': 'motor', 'canopen': 'drive'}
+
 # Which nodes share a process, by layout (the launch file's ``layout:=``) and process: a
 # process of several nodes is an executable of ergoskel_bringup, a node alone its own.
 ESTIMATION_NODES = ('insole', 'cop', 'hd', 'required_torque', 'view')
 LOOP_NODES = ('pid', 'safety', 'motor')
 LAYOUTS = {
-    'composed': {'graph': tuple(NODES)},
+    'composed': {'graph': ESTIMATION_NODES + LOOP_NODES},
     'split': {'estimation': ESTIMATION_NODES, 'loop': LOOP_NODES},
-    'processes': {name: (name,) for name in NODES},
+    'processes': {name: (name,) for name in ESTIMATION_NODES + LOOP_NODES},
 }
+
+
+def layout(name: str, drive: str = 'sim') -> dict:
+    """Process -> its nodes, of layout ``name`` with ``drive``'s node at the loop's end: a
+    process with the drive node in the motor's place is ``<process>_<drive>``
+    (``graph_canopen``, ``loop_canopen``), or the drive node alone."""
+    if name not in LAYOUTS:
+        raise ValueError(f'no layout {name!r}; the layouts are {", ".join(LAYOUTS)}')
+    if drive not in DRIVES:
+        raise ValueError(f'no drive {drive!r}; the drives are {", ".join(DRIVES)}')
+    end, out = DRIVES[drive], {}
+    for process, nodes in LAYOUTS[name].items():
+        if drive != 'sim' and 'motor' in nodes:
+            nodes = tuple(end if n == 'motor' else n for n in nodes)
+            process = end if process == 'motor' else f'{process}_{drive}'
+        out[process] = nodes
+    return out

@@ -2,7 +2,7 @@
 checked against what a process's nodes need before they start.
 
 An enclave is one DDS participant: one process. Each process of each layout
-(``contract.LAYOUTS``) is the enclave ``/ergoskel/<process>`` and may publish,
+and drive (``contract.layout``) is the enclave ``/ergoskel/<process>`` and may publish,
 subscribe to, serve and call exactly what its nodes do (``contract.NODES``, with
 what every rclpy node has). Three enclaves outside the graph:
 
@@ -16,8 +16,8 @@ what every rclpy node has). Three enclaves outside the graph:
   parameters (``ros2 param set``).
 
 So only the supervisor's enclave publishes ``/safety/motor_command``, and of the graph's
-enclaves only the motor's (which obeys it) and the PID's (which tracks its integrator
-with it) read it. The policy is SROS2's XML (policy.xsd 0.2.0): ``ergoskel security
+enclaves only the motor's or drive's (which obeys it) and the PID's (which tracks its
+integrator with it) read it; only the operator changes a managed node's state. The policy is SROS2's XML (policy.xsd 0.2.0): ``ergoskel security
 init`` hands it to sros2, which writes and signs each enclave's DDS permissions.
 
 No ROS here: the generator and the check run, and are tested, anywhere.
@@ -56,9 +56,10 @@ def enclave(process: str) -> str:
 def graph_profile(name: str) -> Profile:
     """A node of the graph: its contract and what every rclpy node has."""
     n = C.NODES[name]
-    return Profile(name, publishes=(C.ROSOUT, C.PARAMETER_EVENTS, *n.publishes),
-                   subscribes=(C.CLOCK, *n.subscribes), serves=(*C.NODE_SERVICES, *n.serves),
-                   calls=n.calls)
+    events, services = ((C.LIFECYCLE_EVENTS,), C.LIFECYCLE_SERVICES) if n.managed else ((), ())
+    return Profile(name, publishes=(C.ROSOUT, C.PARAMETER_EVENTS, *n.publishes, *events),
+                   subscribes=(C.CLOCK, *n.subscribes),
+                   serves=(*C.NODE_SERVICES, *n.serves, *services), calls=n.calls)
 
 
 def graph_topics() -> tuple:
@@ -79,6 +80,12 @@ def _tool(node: str, publishes=(), subscribes=(), calls=()) -> Profile:
 ROS2CLI = '_ros2cli_*'
 PARAMETER_CALLS = tuple(f'/{n}/{s[2:]}' for n in C.NODES for s in C.NODE_SERVICES
                         if s != '~/get_type_description')
+# `ros2 lifecycle set/get/list` and the launch file's lifecycle events, on the managed nodes
+LIFECYCLE_CALLS = tuple(f'/{n}/{s[2:]}' for n in C.MANAGED for s in C.LIFECYCLE_SERVICES)
+LIFECYCLE_EVENTS = tuple(f'/{n}/{C.LIFECYCLE_EVENTS[2:]}' for n in C.MANAGED)
+# The launch file's own node (launch_ros_<pid>): under SROS2 it joins as the operator, the
+# one that brings the managed nodes up (ergoskel.launch.py).
+LAUNCH_NODE = 'launch_ros_*'
 OUTSIDE = {
     # rosbag2 (Jazzy) also announces its file splits on /events/*
     'player': (_tool('rosbag2_player', publishes=(*PLAYED, C.CLOCK, '/events/read_split')),
@@ -86,21 +93,23 @@ OUTSIDE = {
     'observer': (_tool('rosbag2_recorder', subscribes=graph_topics(),
                        publishes=('/events/write_split',)),
                  *(_tool(n, subscribes=graph_topics()) for n in ('ergoskel_observer', ROS2CLI))),
-    'operator': tuple(_tool(n, publishes=(C.ESTOP,), subscribes=(C.DIAGNOSTICS,),
-                            calls=(C.REARM_SERVICE, *PARAMETER_CALLS))
-                      for n in ('ergoskel_operator', ROS2CLI)),
+    'operator': (*(_tool(n, publishes=(C.ESTOP,), subscribes=(C.DIAGNOSTICS, *LIFECYCLE_EVENTS),
+                         calls=(C.REARM_SERVICE, *PARAMETER_CALLS, *LIFECYCLE_CALLS))
+                   for n in ('ergoskel_operator', ROS2CLI)),
+                 _tool(LAUNCH_NODE, subscribes=LIFECYCLE_EVENTS, calls=LIFECYCLE_CALLS)),
 }
 
 
 def enclaves(layouts=None) -> dict:
-    """Enclave path -> its profiles: the processes of ``layouts`` (default all), then the
-    player, observer and operator."""
+    """Enclave path -> its profiles: the processes of ``layouts`` (default all) with each
+    drive (``contract.layout``), then the player, observer and operator."""
     out = {}
     for layout in layouts or C.LAYOUTS:
         if layout not in C.LAYOUTS:
             raise ValueError(f'no layout {layout!r}; the layouts are {", ".join(C.LAYOUTS)}')
-        for process, names in C.LAYOUTS[layout].items():
-            out[enclave(process)] = tuple(graph_profile(n) for n in names)
+        for drive in C.DRIVES:
+            for process, names in C.layout(layout, drive).items():
+                out[enclave(process)] = tuple(graph_profile(n) for n in names)
     for process, profiles in OUTSIDE.items():
         out[enclave(process)] = profiles
     return out
@@ -141,7 +150,7 @@ def needs(profile: Profile) -> list:
     """(DDS action, DDS topic, what it is in ROS words) a node needs, as DDS Security names
     them: topics ``rt/...``, a service's request ``rq/...Request`` and reply ``rr/...Reply``."""
     out = []
-    for t in profile.publishes:
+    for t in (_absolute(t, profile.node) for t in profile.publishes):
         out.append(('publish', 'rt' + t, f'publish {t}'))
     for t in profile.subscribes:
         out.append(('subscribe', 'rt' + t, f'subscribe to {t}'))

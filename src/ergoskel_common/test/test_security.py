@@ -29,7 +29,8 @@ def policy():
 
 
 def graph_enclaves():
-    return {S.enclave(p): names for layout in C.LAYOUTS.values() for p, names in layout.items()}
+    return {S.enclave(p): names for layout in C.LAYOUTS for drive in C.DRIVES
+            for p, names in C.layout(layout, drive).items()}
 
 
 def test_every_process_of_every_layout_is_an_enclave_of_its_nodes(policy):
@@ -37,8 +38,12 @@ def test_every_process_of_every_layout_is_an_enclave_of_its_nodes(policy):
                                                    ('player', 'observer', 'operator')}
     for path, names in graph_enclaves().items():
         assert list(policy[path]) == list(names)
-    assert set(policy['/ergoskel/graph']) == set(C.NODES)          # composed: one enclave
+    assert set(policy['/ergoskel/graph']) == set(C.NODES) - {'drive'}  # composed: one enclave
     assert set(policy['/ergoskel/loop']) == {'pid', 'safety', 'motor'}
+    # drive:=canopen: the drive node in the motor's place, in processes of their own names
+    assert set(policy['/ergoskel/graph_canopen']) == set(C.NODES) - {'motor'}
+    assert set(policy['/ergoskel/loop_canopen']) == {'pid', 'safety', 'drive'}
+    assert list(policy['/ergoskel/drive']) == ['drive']
 
 
 @pytest.mark.parametrize('node', list(C.NODES))
@@ -48,11 +53,24 @@ def test_each_node_is_granted_its_contract_and_nothing_else(policy, node):
         | {('subscribe', t) for t in (*n.subscribes, C.CLOCK)} \
         | {('reply', s) for s in (*n.serves, *C.NODE_SERVICES)} \
         | {('request', s) for s in n.calls}
+    if n.managed:
+        want |= {('publish', C.LIFECYCLE_EVENTS)} | {('reply', s) for s in C.LIFECYCLE_SERVICES}
     for path, names in graph_enclaves().items():
         if node in names:
             assert policy[path][node] == want, path
     # no pattern: each grant names one topic or service
     assert not any('*' in name for _, name in want)
+
+
+def test_the_loop_is_managed_and_only_the_operator_changes_its_states(policy):
+    assert C.MANAGED == ('pid', 'safety', 'motor', 'drive')
+    for node in C.MANAGED:
+        change = f'/{node}/change_state'
+        assert holders(policy, 'request', change) == {'/ergoskel/operator'}
+        # the launch file's own node, which brings the nodes up, is one of the operator's
+        assert ('request', change) in policy['/ergoskel/operator'][S.LAUNCH_NODE]
+        assert ('subscribe', f'/{node}/transition_event') in \
+            policy['/ergoskel/operator'][S.LAUNCH_NODE]
 
 
 def holders(policy, action, name):
@@ -62,12 +80,15 @@ def holders(policy, action, name):
 
 def test_only_the_supervisor_publishes_the_motor_command(policy):
     supervisor = {path for path, names in graph_enclaves().items() if 'safety' in names}
-    assert supervisor == {'/ergoskel/graph', '/ergoskel/loop', '/ergoskel/safety'}
+    assert supervisor == {'/ergoskel/graph', '/ergoskel/loop', '/ergoskel/safety',
+                          '/ergoskel/graph_canopen', '/ergoskel/loop_canopen'}
     assert holders(policy, 'publish', C.SAFETY_COMMAND) == supervisor
 
 
 def test_only_the_motor_obeys_it_and_the_pid_and_observer_read_it(policy):
-    readers = {path for path, names in graph_enclaves().items() if {'motor', 'pid'} & set(names)}
+    readers = {path for path, names in graph_enclaves().items()
+               if {'motor', 'drive', 'pid'} & set(names)}
+    assert '/ergoskel/drive' in readers
     assert holders(policy, 'subscribe', C.SAFETY_COMMAND) == readers | {'/ergoskel/observer'}
     assert '/ergoskel/estimation' not in readers and '/ergoskel/view' not in readers
 
@@ -93,8 +114,8 @@ def test_the_player_publishes_inputs_and_the_observer_nothing_the_graph_reads(po
 
 def test_a_layout_may_be_asked_for_alone():
     assert set(grants(S.policy_xml(['split']))) == {
-        '/ergoskel/estimation', '/ergoskel/loop', '/ergoskel/player', '/ergoskel/observer',
-        '/ergoskel/operator'}
+        '/ergoskel/estimation', '/ergoskel/loop', '/ergoskel/loop_canopen', '/ergoskel/player',
+        '/ergoskel/observer', '/ergoskel/operator'}
     with pytest.raises(ValueError, match='no layout'):
         S.policy_xml(['seven'])
 

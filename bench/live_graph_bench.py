@@ -221,9 +221,12 @@ def bag_messages(bag: Path):
 
 
 def graph_nodes():
-    """The eight nodes, made in this process (for the dds and the cost roles)."""
-    from ergoskel_bringup.graph import STAGES
-    return [cls() for cls in STAGES]
+    """The eight nodes, made in this process and active (for the dds and the cost roles)."""
+    from ergoskel_bringup.graph import process
+    from ergoskel_common.ros_lifecycle import bring_up
+    nodes = [cls() for cls in process('composed', 'graph')]
+    bring_up(nodes)
+    return nodes
 
 
 def run_role(args) -> None:

@@ -8,6 +8,8 @@ import pytest
 rclpy = pytest.importorskip(
     'rclpy', reason='rclpy (ROS 2 Jazzy) is not installed here: these tests need the real rclpy')
 
+from rclpy.lifecycle import LifecycleNode  # noqa: E402
+
 from ergoskel_bringup.graph import CLASSES  # noqa: E402
 from ergoskel_common import contract as C  # noqa: E402
 
@@ -41,6 +43,9 @@ def test_node_does_what_the_contract_says(nodes, name):
     assert sorted(p.topic_name for p in node.publishers) == \
         sorted({*want.publishes, C.PARAMETER_EVENTS})
     assert sorted(s.topic_name for s in node.subscriptions) == sorted({*want.subscribes, C.CLOCK})
+    lifecycle = C.LIFECYCLE_SERVICES if want.managed else ()
     assert sorted(_absolute(s.srv_name, name) for s in node.services) == \
-        sorted(_absolute(s, name) for s in (*want.serves, *C.NODE_SERVICES))
+        sorted(_absolute(s, name) for s in (*want.serves, *C.NODE_SERVICES, *lifecycle))
+    # rcl_lifecycle's own publisher is not in rclpy's list: the policy grants it (security.py)
+    assert isinstance(node, LifecycleNode) == want.managed
     assert sorted(_absolute(c.srv_name, name) for c in node.clients) == sorted(want.calls)

@@ -10,14 +10,18 @@ ergoskel_common.sync), unless ``loop_max_wait_samples`` setpoints queue
 behind it: then the loop is late and acts on the newest answer, so that its
 lag stays bounded. The integrator tracks the current the supervisor really
 let through for the command that answer belongs to.
+
+A managed node (``ergoskel_common.ros_lifecycle``): until it is active it answers
+each sample with zero current, and it starts from a clean integrator at each
+activation.
 """
 
 from geometry_msgs.msg import Vector3Stamped, WrenchStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
 from ergoskel_common.ros_io import StampedPublisher, stamp_ns, subscribe
+from ergoskel_common.ros_lifecycle import ManagedNode
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import LoopGate
@@ -25,7 +29,7 @@ from ergoskel_common.sync import LoopGate
 from .pid import Pid, PidParams
 
 
-class PidNode(Node):
+class PidNode(ManagedNode):
 
     NODE_NAME = 'pid'  # contract.NODES
 
@@ -42,6 +46,9 @@ class PidNode(Node):
         subscribe(self, Vector3Stamped, C.SAFETY_COMMAND, self.on_applied)
         subscribe(self, JointState, C.MOTOR_JOINT, self.on_measured)
         subscribe(self, WrenchStamped, C.TORQUE_COMMAND, self.on_setpoints)
+
+    def activated(self):
+        self.pid.reset()  # no integrator from before: it would kick at the first sample
 
     def on_setpoints(self, msgs):
         for m in msgs:
@@ -65,7 +72,9 @@ class PidNode(Node):
             # step. While the command goes through unchanged tracking adds exactly 0,
             # so the order these arrive in never changes a normal run.
             answered_t, measured_nm = (None, 0.0) if answer is None else answer
-            current_a = self.pid.step(setpoint_nm, measured_nm, self.applied.get(answered_t))
+            current_a = 0.0
+            if self.active:
+                current_a = self.pid.step(setpoint_nm, measured_nm, self.applied.get(answered_t))
             v = self.current_out.msg.vector
             v.x, v.y = float(current_a), float(setpoint_nm - measured_nm)
             self.current_out.publish(t)

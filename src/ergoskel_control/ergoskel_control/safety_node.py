@@ -15,13 +15,17 @@ watchdog timer keeps the supervisor stepping when samples stop coming: after
 ramp to zero, one command per sample period, stamped on from the last sample
 half a period off the sample grid. On a bag's clock (``use_sim_time``), a sample
 that comes before the first /clock tick is taken as arriving at that tick.
+
+A managed node (``ergoskel_common.ros_lifecycle``): until it is active it judges
+every sample as usual but takes zero for the PID's current, so the command ramps
+to zero at the supervisor's rate limit and stays there; a fault latched before
+still needs its re-arm after activation (a lifecycle transition never clears one).
 """
 
 import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
-from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState, PointCloud2
 from std_msgs.msg import Bool
@@ -30,6 +34,7 @@ from std_srvs.srv import Trigger
 from ergoskel_common import contract as C
 from ergoskel_common.ros_io import StampedPublisher, cloud_values, header, joint_values, \
     stamp_ns, subscribe
+from ergoskel_common.ros_lifecycle import ManagedNode
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 from ergoskel_common.sync import Joiner, LoopGate
@@ -41,7 +46,7 @@ COMMAND_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)  # e-
 STATE = {ARMED: 'armed', 1: 'stopped', ESTOPPED: 'emergency stop'}
 
 
-class SafetyNode(Node):
+class SafetyNode(ManagedNode):
 
     NODE_NAME = 'safety'  # contract.NODES
 
@@ -144,7 +149,8 @@ class SafetyNode(Node):
                       measured if measured is not None else (0.0, 0.0, 0.0))
 
     def step(self, t, command, faults, torso, hip, hip_rate, measured):
-        current = self.sup.step(t, command, faults | self.drive_fault, torso, *measured)
+        current = self.sup.step(t, command if self.active else 0.0, faults | self.drive_fault,
+                                torso, *measured)
         v = self.command_out.msg.vector
         v.x, v.y, v.z = float(current), float(hip_rate), float(hip)
         self.command_out.publish(t)
@@ -211,7 +217,8 @@ class SafetyNode(Node):
         level = DiagnosticStatus.OK if state == ARMED else DiagnosticStatus.ERROR
         self.diag_pub.publish(self.status(self.last[0] if self.last else 0, level,
                                           STATE[state], state=STATE[state],
-                                          latched=','.join(fault_names(self.sup.latched))))
+                                          latched=','.join(fault_names(self.sup.latched)),
+                                          active=self.active))
 
     def status(self, t, level, message, **values):
         return DiagnosticArray(header=header(t, ''), status=[DiagnosticStatus(

@@ -13,6 +13,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 from ergoskel_common import contract as C  # noqa: E402
 from ergoskel_common.ros_io import joint_state, stamp_ns, vector, wrench  # noqa: E402
+from ergoskel_common.ros_lifecycle import bring_up  # noqa: E402
 from ergoskel_common.ros_testing import Probe  # noqa: E402
 from ergoskel_control.pid import Pid  # noqa: E402
 from ergoskel_control.pid_node import PidNode  # noqa: E402
@@ -31,6 +32,7 @@ def measured(t, tau):
 
 def test_pid_node_waits_for_the_answer_to_its_last_command(ros):
     node = PidNode()
+    bring_up([node])
     probe = Probe(node, {C.CURRENT_COMMAND: Vector3Stamped},
                   {C.TORQUE_COMMAND: WrenchStamped, C.MOTOR_JOINT: JointState,
                    C.SAFETY_COMMAND: Vector3Stamped})
@@ -68,6 +70,7 @@ def test_pid_node_waits_for_the_answer_to_its_last_command(ros):
 
 def test_pid_node_waits_no_longer_than_loop_max_wait_samples(ros):
     node = PidNode()
+    bring_up([node])
     probe = Probe(node, {C.CURRENT_COMMAND: Vector3Stamped},
                   {C.TORQUE_COMMAND: WrenchStamped, C.MOTOR_JOINT: JointState,
                    C.SAFETY_COMMAND: Vector3Stamped})
@@ -82,5 +85,33 @@ def test_pid_node_waits_no_longer_than_loop_max_wait_samples(ros):
         # The first, then one for each setpoint past the bound, each on the newest answer.
         assert [stamp_ns(m) for m in probe.got[C.CURRENT_COMMAND]] == [0, 1, 2]
         assert node.gate.late == 2
+    finally:
+        probe.close()
+
+
+def test_pid_node_answers_zero_until_active_and_starts_from_a_clean_integrator(ros):
+    node = PidNode()
+    probe = Probe(node, {C.CURRENT_COMMAND: Vector3Stamped},
+                  {C.TORQUE_COMMAND: WrenchStamped, C.MOTOR_JOINT: JointState})
+    try:
+        twin = Pid()
+        for t in range(3):  # unconfigured, then inactive: each sample answered with 0 A
+            probe.publish(C.TORQUE_COMMAND, wrench(t, C.HIP_FRAME, torque_x=20.0))
+            assert probe.wait_for(C.CURRENT_COMMAND, t + 1)[t].vector.x == 0.0
+            probe.publish(C.MOTOR_JOINT, measured(t, 0.0))
+            if t == 0:
+                node.trigger_configure()
+        node.trigger_activate()
+        probe.publish(C.TORQUE_COMMAND, wrench(3, C.HIP_FRAME, torque_x=20.0))
+        out = probe.wait_for(C.CURRENT_COMMAND, 4)[3]
+        assert out.vector.x == twin.step(20.0, 0.0) != 0.0  # as a fresh PID's first step
+        node.trigger_deactivate()
+        probe.publish(C.MOTOR_JOINT, measured(3, 0.0))
+        probe.publish(C.TORQUE_COMMAND, wrench(4, C.HIP_FRAME, torque_x=20.0))
+        assert probe.wait_for(C.CURRENT_COMMAND, 5)[4].vector.x == 0.0
+        node.trigger_activate()  # the integrator of samples 3 and before is gone
+        probe.publish(C.MOTOR_JOINT, measured(4, 0.0))
+        probe.publish(C.TORQUE_COMMAND, wrench(5, C.HIP_FRAME, torque_x=20.0))
+        assert probe.wait_for(C.CURRENT_COMMAND, 6)[5].vector.x == Pid().step(20.0, 0.0)
     finally:
         probe.close()

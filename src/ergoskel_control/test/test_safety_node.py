@@ -18,6 +18,7 @@ from std_srvs.srv import Trigger  # noqa: E402
 
 from ergoskel_common import contract as C  # noqa: E402
 from ergoskel_common.ros_io import cloud, joint_state, point, stamp_ns, vector, wrench  # noqa
+from ergoskel_common.ros_lifecycle import bring_up  # noqa: E402
 from ergoskel_common.ros_testing import Probe  # noqa: E402
 from ergoskel_control.safety import Fault, SafetyParams  # noqa: E402
 from ergoskel_control.safety_node import SafetyNode  # noqa: E402
@@ -39,6 +40,7 @@ def ros():
 @pytest.fixture
 def rig(ros):
     node = SafetyNode()
+    bring_up([node])
     probe = Probe(node, {C.SAFETY_COMMAND: Vector3Stamped, C.DIAGNOSTICS: DiagnosticArray},
                   {C.CURRENT_COMMAND: Vector3Stamped, C.INSOLE_VOLTAGE: PointCloud2,
                    C.INSOLE_FORCES: PointCloud2, C.INSOLE_LOAD: WrenchStamped,
@@ -80,6 +82,26 @@ def test_commands_pass_rate_limited_with_the_hip_motion(rig):
         assert stamp_ns(msg) == k * MS and msg.vector.y == 1.0 and msg.vector.z == 0.7
         answer(probe, k, msg.vector.x)
     np.testing.assert_allclose(got, [rate_step, 2 * rate_step, 3 * rate_step], rtol=1e-12)
+
+
+def test_inactive_it_ramps_the_current_to_zero_and_follows_again_once_active(rig):
+    node, probe = rig
+    rate_step = SafetyParams().rate_a_per_s * 1e-3
+    got = []
+
+    def run(ks):
+        for k in ks:
+            sample(probe, k, 5.0)
+            got.append(probe.wait_for(C.SAFETY_COMMAND, k)[k - 1].vector.x)
+            answer(probe, k, got[-1])
+    run(range(1, 4))
+    node.trigger_deactivate()
+    run(range(4, 8))
+    np.testing.assert_allclose(got, [rate_step * k for k in (1, 2, 3, 2, 1, 0, 0)], atol=1e-12)
+    assert not node.sup.latched  # no fault: activating again needs no re-arm
+    node.trigger_activate()
+    run(range(8, 10))
+    np.testing.assert_allclose(got[7:], [rate_step, 2 * rate_step], rtol=1e-12)
 
 
 def test_a_saturated_sensor_trips_and_says_so_on_diagnostics(rig):
@@ -175,6 +197,7 @@ def test_on_a_bag_clock_a_sample_before_the_first_tick_is_not_stale():
     rclpy.init(args=['--ros-args', '-p', f'stale_timeout_s:={STALE_S}',
                      '-p', 'use_sim_time:=true'])
     node = SafetyNode()
+    bring_up([node])
     probe = Probe(node, {C.SAFETY_COMMAND: Vector3Stamped},
                   {C.CURRENT_COMMAND: Vector3Stamped, C.INSOLE_VOLTAGE: PointCloud2,
                    C.INSOLE_FORCES: PointCloud2, C.INSOLE_LOAD: WrenchStamped,

@@ -8,21 +8,25 @@
 Only the safety supervisor commands the drive; its command carries the hip
 motion the simulated plant follows, so the plant steps on every command,
 the supervisor's watchdog ramps included.
+
+A managed node (``ergoskel_common.ros_lifecycle``): until it is active the motor
+gets zero current from the next command on (a simulated drive needs no ramp of its
+own: the supervisor before it ramps), and the hip still moves it.
 """
 
 from geometry_msgs.msg import Vector3Stamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
 from ergoskel_common.ros_io import StampedPublisher, stamp_ns, subscribe
+from ergoskel_common.ros_lifecycle import ManagedNode
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 
 from .dc_motor import DcMotor, MotorParams
 
 
-class MotorNode(Node):
+class MotorNode(ManagedNode):
 
     NODE_NAME = 'motor'  # contract.NODES
 
@@ -43,7 +47,7 @@ class MotorNode(Node):
         for m in msgs:
             t = stamp_ns(m)
             current_a, hip_rate, hip = m.vector.x, m.vector.y, m.vector.z
-            out = self.motor.step(current_a, hip_rate)
+            out = self.motor.step(current_a if self.active else 0.0, hip_rate)
             j = self.joint_out.msg
             j.position, j.velocity, j.effort = [hip], [hip_rate], [float(out.joint_torque_nm)]
             self.joint_out.publish(t)

@@ -11,6 +11,7 @@ from sensor_msgs.msg import JointState  # noqa: E402
 
 from ergoskel_common import contract as C  # noqa: E402
 from ergoskel_common.ros_io import stamp_ns, vector  # noqa: E402
+from ergoskel_common.ros_lifecycle import bring_up  # noqa: E402
 from ergoskel_common.ros_testing import Probe  # noqa: E402
 from ergoskel_motor_sim.dc_motor import DcMotor  # noqa: E402
 from ergoskel_motor_sim.motor_node import MotorNode  # noqa: E402
@@ -29,11 +30,18 @@ def test_motor_node(ros):
                   {C.SAFETY_COMMAND: Vector3Stamped})
     try:
         twin = DcMotor()
-        for t, (i_cmd, hip, rate) in enumerate([(2.0, 0.3, 0.5), (3.0, 0.31, 0.6)]):
+        # unconfigured: zero current, the hip still moving the motor; then active, and
+        # inactive again
+        steps = [(2.0, 0.3, 0.5, 0.0), (3.0, 0.31, 0.6, 3.0), (3.0, 0.32, 0.6, 0.0)]
+        for t, (i_cmd, hip, rate, applied) in enumerate(steps):
+            if t == 1:
+                bring_up([node])
+            if t == 2:
+                node.trigger_deactivate()
             probe.publish(C.SAFETY_COMMAND, vector(t, C.HIP_FRAME, x=i_cmd, y=rate, z=hip))
             js = probe.wait_for(C.MOTOR_JOINT, t + 1)[t]
             el = probe.wait_for(C.MOTOR_ELECTRICAL, t + 1)[t]
-            want = twin.step(i_cmd, rate)
+            want = twin.step(applied, rate)
             assert stamp_ns(js) == stamp_ns(el) == t
             assert (js.position[0], js.velocity[0], js.effort[0]) == (hip, rate,
                                                                      want.joint_torque_nm)

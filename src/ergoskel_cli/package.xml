@@ -13,11 +13,13 @@
   <exec_depend>ergoskel_lab</exec_depend>
   <exec_depend>ergoskel_safety_proof</exec_depend>
   <exec_depend>ergoskel_drive</exec_depend>
+  <exec_depend>ergoskel_motor_sim</exec_depend>
   <!-- ergoskel security init: the keystore (ergoskel security policy needs no ROS) -->
   <exec_depend>sros2</exec_depend>
 
   <test_depend>python3-numpy</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-yaml</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

@@ -12,7 +12,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['setuptools'],
-    extras_require={'test': ['pytest', 'numpy']},
+    extras_require={'test': ['pytest', 'numpy', 'PyYAML']},
     zip_safe=True,
     maintainer='ergoskel developers',
     maintainer_email='dev@ergoskel.org',

@@ -325,8 +325,24 @@ def _security_init(args) -> int:
 def _params(args) -> int:
     from ergoskel_runtime.config import default_markdown, default_yaml
 
+    if args.drive:
+        print(drive_yaml(), end='')
+        return 0
     print(default_markdown() if args.markdown else default_yaml(), end='')
     return 0
+
+
+def drive_yaml() -> str:
+    """The drive node's parameter file (the launch file's drive:=canopen): its bus and
+    deadlines, and the motor it drives, at their defaults."""
+    from ergoskel_drive.drive import DriveParams
+    from ergoskel_motor_sim.dc_motor import MotorParams
+    from ergoskel_runtime.config import node_yaml
+
+    return '\n'.join(['# ergoskel drive node parameters (ros2 launch ... drive:=canopen): the bus, '
+                      'the deadlines,', '# and the motor the drive turns. Made by `ergoskel '
+                      'params --drive`; units and ranges are enforced when loaded.', '',
+                      *node_yaml('drive', DriveParams(), MotorParams())])
 
 
 # Modules some commands need that a plain install may lack (ezc3d has no rosdep key):
@@ -505,6 +521,8 @@ def parser() -> argparse.ArgumentParser:
     p = command('params', 'print every parameter with its default, unit and range',
                 'ergoskel params > my.yaml')
     p.add_argument('--markdown', action='store_true', help='as Markdown tables, not YAML')
+    p.add_argument('--drive', action='store_true',
+                   help="the CiA 402 drive node's file instead (config/drive.yaml)")
     p.set_defaults(func=_params)
 
     return ap

@@ -91,3 +91,20 @@ def test_security_init_makes_a_signed_permission_for_every_enclave(tmp_path, cap
     assert made == set(enclaves(['composed']))
     assert main(['security', 'init', str(out)]) == 2  # an existing keystore is never touched
     assert 'exists' in capsys.readouterr().err
+
+
+def test_the_shipped_drive_parameter_file_is_the_declared_defaults(capsys):
+    import yaml
+
+    from ergoskel_common.params import build, infos
+    from ergoskel_drive.drive import DriveParams
+    from ergoskel_motor_sim.dc_motor import MotorParams
+
+    shipped = Path(__file__).resolve().parents[2] / 'ergoskel_bringup' / 'config' / 'drive.yaml'
+    assert main(['params', '--drive']) == 0
+    assert capsys.readouterr().out == shipped.read_text(), \
+        'regenerate with: ergoskel params --drive > ' + str(shipped)
+    values = yaml.safe_load(shipped.read_text())['drive']['ros__parameters']
+    for cls in (DriveParams, MotorParams):  # the drive node reads both from its block
+        assert build(cls, {i.name: values[i.name] for i in infos(cls)}) == cls()
+    assert set(values) == {i.name for cls in (DriveParams, MotorParams) for i in infos(cls)}

@@ -26,18 +26,25 @@ def params_yaml(params: GraphParams, made_by: str) -> str:
     """A ROS 2 parameter file of ``params``, each value with its unit, range and meaning."""
     lines = ['# ergoskel parameters: one block per node (ros2 run/launch and ergoskel replay).',
              f'# {made_by}; units and ranges are enforced when loaded.', '']
-    for node, klass in NODE_PARAMS.items():
-        lines += [f'{node}:', '  ros__parameters:']
-        values = getattr(params, node)
-        for i in infos(klass):
-            rng = ''
-            if i.low is not None or i.high is not None:
-                rng = f', range [{i.low:g}, {i.high:g}]'
-            ro = ', read-only' if i.read_only else ''
-            lines.append(f'    # {i.doc} [{i.unit}{rng}{ro}]')
-            lines.append(f'    {i.name}: {_yaml_value(getattr(values, i.name))}')
-        lines.append('')
+    for node in NODE_PARAMS:
+        lines += node_yaml(node, getattr(params, node))
     return '\n'.join(lines)
+
+
+def node_yaml(node: str, *values) -> list:
+    """The lines of one node's block of a parameter file: every parameter of each of
+    ``values`` (parameter dataclass instances), with its unit, range and meaning."""
+    lines = [f'{node}:', '  ros__parameters:']
+    for config in values:
+        for i in infos(type(config)):
+            notes = [i.unit] if i.unit else []
+            if i.low is not None or i.high is not None:
+                notes.append(f'range [{i.low:g}, {i.high:g}]')
+            if i.read_only:
+                notes.append('read-only')
+            lines.append(f'    # {i.doc} [{", ".join(notes)}]')
+            lines.append(f'    {i.name}: {_yaml_value(getattr(config, i.name))}')
+    return lines + ['']
 
 
 def default_markdown() -> str:

@@ -11,11 +11,13 @@
   <exec_depend>ergoskel_estimation</exec_depend>
   <exec_depend>ergoskel_control</exec_depend>
   <exec_depend>ergoskel_motor_sim</exec_depend>
+  <exec_depend>ergoskel_drive</exec_depend>
   <exec_depend>ergoskel_view</exec_depend>
   <exec_depend>ergoskel_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>ros2bag</exec_depend>
   <exec_depend>rosbag2_storage_mcap</exec_depend>
 

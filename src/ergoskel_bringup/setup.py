@@ -24,5 +24,7 @@ setup(
     license='Apache-2.0',
     entry_points={'console_scripts': ['graph = ergoskel_bringup.graph:main',
                                     'loop = ergoskel_bringup.graph:main_loop',
-                                    'estimation = ergoskel_bringup.graph:main_estimation']},
+                                    'estimation = ergoskel_bringup.graph:main_estimation',
+                                    'graph_canopen = ergoskel_bringup.graph:main_canopen',
+                                    'loop_canopen = ergoskel_bringup.graph:main_loop_canopen']},
 )

@@ -3,6 +3,7 @@
     ros2 launch ergoskel_bringup ergoskel.launch.py
     ros2 launch ergoskel_bringup ergoskel.launch.py bag:=bags/stoop_10kg record:=out/live
     ros2 launch ergoskel_bringup ergoskel.launch.py params_file:=my.yaml layout:=split
+    ros2 launch ergoskel_bringup ergoskel.launch.py drive:=canopen   # a CiA 402 drive
 
 ``layout`` says which nodes share a process (docs/ros2.md, "Layouts"):
 
@@ -15,10 +16,22 @@
   supervisor's watchdog and leaves the loop running;
 * ``processes``: one process per node, as ``ros2 run`` starts each.
 
+``drive`` says what is at the loop's end: ``sim`` (the default), the simulated DC
+motor (``ergoskel_motor_sim``); ``canopen``, the CiA 402 drive node (``ergoskel_drive``;
+with the parameter file's ``drive.simulated``, the simulated drive in its process,
+docs/drive.md) in its place, in the processes ``graph_canopen``, ``loop_canopen`` or
+``drive``.
+
+The supervisor, the PID and the motor or drive are managed nodes. They start
+unconfigured, commanding zero current, and the launch brings each to active
+through launch_ros lifecycle events (configure, then activate), in whichever
+process it runs; ``ros2 lifecycle set /safety deactivate`` and back work by hand.
+
 With ``secure:=true keystore:=KEYSTORE`` (made by ``ergoskel security init``), every
 process runs under SROS2 (``ROS_SECURITY_ENABLE=true``, strategy Enforce) in its own
 enclave: ``/ergoskel/<process>`` for the graph's, ``/ergoskel/player`` for the bag
-player and ``/ergoskel/observer`` for the recorder (docs/security.md).
+player and ``/ergoskel/observer`` for the recorder (docs/security.md). The launch's own
+node, which changes the managed nodes' states, joins as ``/ergoskel/operator``.
 
 With ``bag:=``, the nodes run on the bag's clock (``use_sim_time``) and the
 bag is played with ``--clock`` (a tick every 2 ms of bag time) after
@@ -29,6 +42,7 @@ recorded to that folder (MCAP).
 """
 
 import os
+from typing import NamedTuple
 
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, EmitEvent, ExecuteProcess, OpaqueFunction,
@@ -37,8 +51,11 @@ from launch.conditions import IfCondition
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration, PathJoinSubstitution, PythonExpression
-from launch_ros.actions import Node
+from launch_ros.actions import LifecycleTransition, Node
+from launch_ros.ros_adapters import get_ros_node
 from launch_ros.substitutions import FindPackageShare
+from launch_ros.utilities import LifecycleEventManager
+from lifecycle_msgs.msg import Transition
 
 from ergoskel_common import contract as C
 from ergoskel_common.security import PLAYED, enclave
@@ -58,9 +75,50 @@ def _process(name, nodes):
     return 'ergoskel_bringup', name, None, enclave(name)
 
 
-# executables of each layout (ergoskel_common.contract.LAYOUTS)
-LAYOUTS = {layout: tuple(_process(*p) for p in processes.items())
-           for layout, processes in C.LAYOUTS.items()}
+def processes(layout: str, drive: str) -> tuple:
+    """The executables of a layout with a drive (ergoskel_common.contract.layout)."""
+    return tuple(_process(*p) for p in C.layout(layout, drive).items())
+
+
+class ManagedNode(NamedTuple):
+    """A managed node by its name, for launch_ros's lifecycle events: all they read of a node
+    (a launch_ros.actions.LifecycleNode is one process, and a composed process holds
+    several nodes)."""
+
+    node_name: str
+
+
+def bring_up(context, names) -> LifecycleTransition:
+    """Configure, then activate, the managed nodes ``names``: each through its change_state
+    service once it serves it, and its transition_event (``ros2 lifecycle set``'s way)."""
+    for name in names:
+        LifecycleEventManager(ManagedNode('/' + name)).setup_lifecycle_manager(context)
+    return LifecycleTransition(lifecycle_node_names=names,
+                               transition_ids=[Transition.TRANSITION_CONFIGURE,
+                                               Transition.TRANSITION_ACTIVATE])
+
+
+def join_as_operator(context, keystore: str) -> None:
+    """Under SROS2 the launch's own node is the one that changes the nodes' states: it joins as
+    the operator's enclave (rcl reads the enclave and keystore when its context starts)."""
+    if hasattr(context.locals, 'ros_adapter'):
+        raise RuntimeError("secure:=true: the launch's ROS node was started before the graph "
+                           'and is not in the keystore; it could not bring the nodes up')
+    secured = {'ROS_SECURITY_ENABLE': 'true', 'ROS_SECURITY_STRATEGY': 'Enforce',
+               'ROS_SECURITY_KEYSTORE': keystore,
+               'ROS_SECURITY_ENCLAVE_OVERRIDE': enclave('operator')}
+    before = {k: os.environ.get(k) for k in secured}
+    os.environ.update(secured)
+    try:
+        get_ros_node(context)
+    finally:  # the launch process's own environment, as it was
+        for k, v in before.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 CLOCK_STEP_S = 0.002  # of bag time between two /clock ticks of a played bag
 
 
@@ -84,10 +142,17 @@ def generate_launch_description():
                               description='seconds between start and the first played sample'),
         DeclareLaunchArgument('drain_s', default_value='3.0',
                               description='seconds to keep running after the bag has played'),
-        DeclareLaunchArgument('layout', default_value='composed', choices=list(LAYOUTS),
+        DeclareLaunchArgument('layout', default_value='composed', choices=list(C.LAYOUTS),
                               description='which nodes share a process: composed (all in '
                               'one), split (the loop apart from estimation), processes (one '
                               'each)'),
+        DeclareLaunchArgument('drive', default_value='sim', choices=list(C.DRIVES),
+                              description="the loop's end: sim (the simulated DC motor) or "
+                              'canopen (a CiA 402 drive over CAN, docs/drive.md)'),
+        DeclareLaunchArgument('drive_params_file',
+                              default_value=PathJoinSubstitution([config, 'drive.yaml']),
+                              description="the drive node's parameters (drive:=canopen): "
+                              'its bus, deadlines and motor'),
         DeclareLaunchArgument(
             'use_sim_time', description='run on the bag clock (default: when a bag is played)',
             default_value=PythonExpression(["'true' if '", LaunchConfiguration('bag'),
@@ -113,16 +178,24 @@ def generate_launch_description():
     # A composed process has no name: it would rename all its nodes; each finds its block
     # in the parameter file by its own.
     def nodes(context):
+        layout = LaunchConfiguration('layout').perform(context)
+        drive = LaunchConfiguration('drive').perform(context)
         if LaunchConfiguration('secure').perform(context) == 'true':
             keystore = LaunchConfiguration('keystore').perform(context)
             if not keystore or not os.path.isdir(os.path.join(keystore, 'enclaves')):
                 raise RuntimeError(f'secure:=true needs keystore:= a keystore folder (got '
                                    f'{keystore!r}); make one with: ergoskel security init DIR')
-        return [Node(package=pkg, executable=exe, name=name, output='screen',
-                     parameters=parameters, ros_arguments=['--enclave', path],
-                     additional_env=security())
-                for pkg, exe, name, path in
-                LAYOUTS[LaunchConfiguration('layout').perform(context)]]
+            join_as_operator(context, keystore)
+        managed = [n for names in C.layout(layout, drive).values() for n in names
+                   if C.NODES[n].managed]
+        given = parameters
+        if drive != 'sim':  # its block is read by the drive node alone
+            given = [params_file, LaunchConfiguration('drive_params_file'), *parameters[1:]]
+        return [*(Node(package=pkg, executable=exe, name=name, output='screen',
+                       parameters=given, ros_arguments=['--enclave', path],
+                       additional_env=security())
+                  for pkg, exe, name, path in processes(layout, drive)),
+                bring_up(context, managed)]
 
     record = ExecuteProcess(
         cmd=['ros2', 'bag', 'record', '-s', 'mcap', '-o', LaunchConfiguration('record'),

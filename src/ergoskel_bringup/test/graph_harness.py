@@ -20,6 +20,7 @@ from launch import LaunchDescription
 from launch.actions import IncludeLaunchDescription
 from launch.launch_description_sources import PythonLaunchDescriptionSource
 from launch_testing.actions import ReadyToTest
+from lifecycle_msgs.msg import Transition
 from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter_client import AsyncParameterClient
@@ -66,6 +67,7 @@ def params_file_for_tests() -> str:
 
 
 LAYOUTS = ('composed', 'split', 'processes')  # the launch file's, its default first
+DRIVES = ('sim', 'canopen')                    # the launch file's drive:=, its default first
 SAMPLES = 7800  # of the bundled stoop
 VIEWS = 390     # its /tf drawings: the first sample of each 20 ms (view.publish_period_s)
 # Every node computes in float64 from the same float64 inputs as the replay, in the same
@@ -74,16 +76,35 @@ VIEWS = 390     # its /tf drawings: the first sample of each 20 ms (view.publish
 TOLERANCE = 1e-9
 
 
+def drive_params_file_for_tests() -> str:
+    """The shipped drive parameter file, with the drive's deadlines as loose as the replay's
+    (ergoskel_drive.plant.replay_params): played at RATE, a sample is 10 ms of wall time
+    and a loaded test machine pauses for longer than the 50 ms RPDO deadline, which would
+    (rightly) quick-stop the drive."""
+    from ergoskel_drive.plant import replay_params
+
+    share = get_package_share_directory('ergoskel_bringup')
+    doc = yaml.safe_load(Path(share, 'config', 'drive.yaml').read_text())
+    loose = replay_params()
+    for name in ('heartbeat_timeout_s', 'rpdo_timeout_s', 'sync_window_s'):
+        doc['drive']['ros__parameters'][name] = getattr(loose, name)
+    out = Path(tempfile.mkdtemp(prefix='ergoskel_test_')) / 'drive.yaml'
+    out.write_text(yaml.safe_dump(doc))
+    return str(out)
+
+
 def launch_graph(bag: Path, layout: str = 'composed', params_file: str | None = None,
-                 keystore: str | None = None, beside=(), rate: float = RATE
-                 ) -> LaunchDescription:
-    """The shipped launch file in ``layout`` with a bag to play at ``rate`` (secured with
-    ``keystore``), the actions ``beside`` it, and ReadyToTest."""
+                 keystore: str | None = None, beside=(), rate: float = RATE,
+                 drive: str = 'sim') -> LaunchDescription:
+    """The shipped launch file in ``layout`` with ``drive`` and a bag to play at ``rate``
+    (secured with ``keystore``), the actions ``beside`` it, and ReadyToTest."""
     launch_file = os.path.join(get_package_share_directory('ergoskel_bringup'), 'launch',
                                'ergoskel.launch.py')
     arguments = {'bag': str(bag), 'rate': str(rate), 'play_delay': str(PLAY_DELAY_S),
                  'drain_s': '600', 'params_file': params_file or params_file_for_tests(),
-                 'layout': layout}
+                 'layout': layout, 'drive': drive}
+    if drive != 'sim':
+        arguments['drive_params_file'] = drive_params_file_for_tests()
     if keystore:
         arguments.update(secure='true', keystore=keystore)
     return LaunchDescription([
@@ -175,6 +196,31 @@ class Collector:
         self.executor.spin_until_future_complete(future, timeout_sec=10.0)
         return parameter_value_to_python(future.result().values[0])
 
+    def change_state(self, node_name: str, transition_id: int) -> bool:
+        """One lifecycle transition of a managed node, as ``ros2 lifecycle set`` asks it."""
+        from lifecycle_msgs.srv import ChangeState
+
+        return self._call(ChangeState, f'/{node_name}/change_state', ChangeState.Request(
+            transition=Transition(id=transition_id))).success
+
+    def state(self, node_name: str) -> str:
+        """A managed node's state label (``ros2 lifecycle get``)."""
+        from lifecycle_msgs.srv import GetState
+
+        return self._call(GetState, f'/{node_name}/get_state',
+                          GetState.Request()).current_state.label
+
+    def _call(self, srv_type, name: str, request):
+        client = self.node.create_client(srv_type, name)
+        try:
+            assert client.wait_for_service(timeout_sec=10.0), f'no service {name}'
+            future = client.call_async(request)
+            self.executor.spin_until_future_complete(future, timeout_sec=10.0)
+            assert future.done(), f'{name}: no answer in 10 s'
+            return future.result()
+        finally:
+            self.node.destroy_client(client)
+
     def close(self):
         self.executor.shutdown()
         self.node.destroy_node()
@@ -197,8 +243,10 @@ def wait_for_outputs(c: Collector, topics, rate: float = RATE) -> tuple[bool, di
     return done, {k: len(v) for k, v in c.rows.items()}
 
 
-def assert_matches_replay(c: Collector, topics) -> None:
-    """Every stamp and signal of ``topics`` as ``ergoskel replay`` gives them on the bag."""
+def assert_matches_replay(c: Collector, topics, tolerances=None) -> None:
+    """Every stamp and signal of ``topics`` as ``ergoskel replay`` gives them on the bag (the
+    motor model's graph), to TOLERANCE, or to ``tolerances[(topic, signal)]`` where given."""
+    tolerances = tolerances or {}
     with tempfile.TemporaryDirectory() as tmp:
         replay(bag_path(), Path(tmp) / 'ref')
         ref = read_topics(Path(tmp) / 'ref' / 'bag', topics)
@@ -208,4 +256,5 @@ def assert_matches_replay(c: Collector, topics) -> None:
                                       err_msg=topic.name)
         for sig in topic.fields:
             np.testing.assert_allclose(live[sig], ref[topic.name][sig], rtol=0,
-                                       atol=TOLERANCE, err_msg=f'{topic.name} {sig}')
+                                       atol=tolerances.get((topic.name, sig), TOLERANCE),
+                                       err_msg=f'{topic.name} {sig}')

@@ -1,5 +1,5 @@
 """Every executable of the stack starts with `ros2 run`, brings up its nodes, and stops cleanly
-on Ctrl-C: the eight nodes alone, and the processes of each launch layout."""
+on Ctrl-C: each node alone, and the processes of each launch layout with each drive."""
 
 import os
 import signal
@@ -20,9 +20,12 @@ def _executable(process, nodes):
         else ('ergoskel_bringup', process)
 
 
-# (package, executable) started together -> the nodes they bring up between them: each layout
-ROUNDS = tuple((tuple(_executable(*p) for p in processes.items()), set(C.NODES))
-               for processes in C.LAYOUTS.values())
+# (package, executable) started together -> the nodes they bring up between them: each layout,
+# with each drive
+ROUNDS = {f'{layout}-{drive}': (tuple(_executable(*p) for p in procs.items()),
+                                {n for nodes in procs.values() for n in nodes})
+          for layout in C.LAYOUTS for drive in C.DRIVES
+          for procs in (C.layout(layout, drive),)}
 
 
 @pytest.fixture(scope='module')
@@ -35,8 +38,7 @@ def observer():
     rclpy.shutdown(context=context)
 
 
-@pytest.mark.parametrize('executables, nodes', ROUNDS,
-                         ids=list(C.LAYOUTS))
+@pytest.mark.parametrize('executables, nodes', ROUNDS.values(), ids=list(ROUNDS))
 def test_executables_start_and_stop_cleanly(observer, executables, nodes):
     def up():
         return nodes & set(observer.get_node_names())

@@ -1,13 +1,19 @@
 """The launched graph, fed by `ros2 bag play`, commands what `ergoskel replay` commands, and
-draws what its bag draws (/tf): in each layout of the launch file (composed, split, processes).
+draws what its bag draws (/tf): in each layout of the launch file (composed, split, processes),
+with each drive.
 
 Every node computes in float64 from the same float64 inputs as the replay, in
 the same sample order (the stamp gates of ergoskel_common.sync), so the
 tolerance is 1e-9 in each signal's unit: any larger difference is an ordering
-or synchronisation bug, not rounding. Also checks, before the bag plays, that
-refused parameters leave the node as it was (the match then proves it).
+or synchronisation bug, not rounding. With ``drive:=canopen`` (the CiA 402 drive
+node and the simulated drive in its process) the loop's signals differ from the
+motor model's by the drive's integer steps, within ergoskel_drive.plant.TOLERANCE;
+every other signal is still equal to 1e-9. Also checks, before the bag plays, that
+the launch brought every managed node to active, and that refused parameters leave
+the node as it was (the match then proves it).
 """
 
+import time
 import unittest
 
 import pytest
@@ -15,17 +21,20 @@ import pytest
 launch_testing = pytest.importorskip(
     'launch_testing', reason='launch_testing (ROS 2 Jazzy) is not installed here')
 
-from graph_harness import (LAYOUTS, Collector, assert_matches_replay, bag_path,  # noqa: E402
-                           launch_graph, wait_for_outputs)
+from graph_harness import (DRIVES, LAYOUTS, Collector, assert_matches_replay,  # noqa: E402
+                           bag_path, launch_graph, wait_for_outputs)
+from ergoskel_common import contract as C  # noqa: E402
+from ergoskel_drive.plant import TOLERANCE  # noqa: E402
 from ergoskel_runtime import topics as T  # noqa: E402
 
 TOPICS = T.OUTPUT_TOPICS + (T.TF,)
 
 
 @pytest.mark.launch_test
-@launch_testing.parametrize('layout', LAYOUTS)
-def generate_test_description(layout):
-    return launch_graph(bag_path(), layout=layout)
+@launch_testing.parametrize('layout, drive', [(x, d) for d in DRIVES for x in LAYOUTS])
+def generate_test_description(layout, drive):
+    return launch_graph(bag_path(), layout=layout, drive=drive), {'layout': layout,
+                                                                  'drive': drive}
 
 
 class TestGraphMatchesReplay(unittest.TestCase):
@@ -38,8 +47,14 @@ class TestGraphMatchesReplay(unittest.TestCase):
     def tearDownClass(cls):
         cls.collector.close()
 
-    def test_graph_matches_replay(self):
+    def test_graph_matches_replay(self, layout, drive):
         c = self.collector
+        for node in C.layout(layout, drive).values():  # brought up by the launch file
+            for name in (n for n in node if C.NODES[n].managed):
+                end = time.monotonic() + 30.0
+                while c.state(name) != 'active' and time.monotonic() < end:
+                    time.sleep(0.2)
+                self.assertEqual(c.state(name), 'active', name)
         # Before the first sample: a refused value changes nothing.
         kp = c.get_parameter('pid', 'kp')
         res = c.set_parameters('pid', kp=-1.0)
@@ -53,4 +68,4 @@ class TestGraphMatchesReplay(unittest.TestCase):
 
         done, counts = wait_for_outputs(c, TOPICS)
         self.assertTrue(done, f'not every output arrived: {counts}')
-        assert_matches_replay(c, TOPICS)
+        assert_matches_replay(c, TOPICS, TOLERANCE if drive == 'canopen' else None)

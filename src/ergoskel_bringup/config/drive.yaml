@@ -23,8 +23,6 @@ drive:
     sync_window_s: 0.005
     # how long configure waits for the drive to answer [s, range [0.01, 60], read-only]
     find_timeout_s: 1.0
-    # deactivated or shut down, the current ramps from its last command to zero over this long (0: at once), then the power stage is switched off [s, range [0, 1], read-only]
-    stop_ramp_s: 0.05
     # run the simulated drive (ergoskel_drive.sim_drive) on the bus in this process; false on a real machine [read-only]
     simulated: true
     # armature inductance L (seed Table 1) [H, range [1e-06, 1], read-only]
@@ -47,3 +45,5 @@ drive:
     accel_filter_tau_s: 0.01
     # simulation step (zero-order hold) [s, range [1e-05, 0.1], read-only]
     sample_period_s: 0.001
+    # deactivated, shut down or in error, the current ramps from its last command to zero over this long (0: at once); a drive then switches its power stage off [s, range [0, 1], read-only]
+    stop_ramp_s: 0.05

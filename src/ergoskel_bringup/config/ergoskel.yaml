@@ -201,6 +201,8 @@ motor:
     accel_filter_tau_s: 0.01
     # simulation step (zero-order hold) [s, range [1e-05, 0.1], read-only]
     sample_period_s: 0.001
+    # deactivated, shut down or in error, the current ramps from its last command to zero over this long (0: at once); a drive then switches its power stage off [s, range [0, 1], read-only]
+    stop_ramp_s: 0.05
 
 view:
   ros__parameters:

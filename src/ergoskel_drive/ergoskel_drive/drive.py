@@ -76,10 +76,6 @@ class DriveParams:
         doc="the drive's answer to a SYNC must come within this; later is a SYNC overrun")
     find_timeout_s: float = param(1.0, unit='s', low=0.01, high=60.0, read_only=True,
                                   doc='how long configure waits for the drive to answer')
-    stop_ramp_s: float = param(
-        0.05, unit='s', low=0.0, high=1.0, read_only=True,
-        doc='deactivated or shut down, the current ramps from its last command to zero over '
-            'this long (0: at once), then the power stage is switched off')
     simulated: bool = param(True, unit='', read_only=True,
                             doc='run the simulated drive (ergoskel_drive.sim_drive) on the bus '
                                 'in this process; false on a real machine')

@@ -18,7 +18,7 @@ import time
 
 import canopen
 
-from ergoskel_motor_sim.dc_motor import MotorParams, MotorSample
+from ergoskel_motor_sim.dc_motor import MotorParams, MotorSample, StopRamp
 
 from .drive import Answer, Drive, DriveFault, DriveParams
 from .sim_drive import SimulatedDrive
@@ -141,16 +141,17 @@ class DrivePlant:
                            joint_torque_nm=answer.joint_torque_nm)
 
     def deactivate(self) -> None:
-        """Ramp the current from its last command to zero over ``stop_ramp_s``, one sample
-        at a time, then switch the power stage off; the drive stays configured."""
+        """Ramp the current from its last command to zero over the motor's ``stop_ramp_s``
+        (``StopRamp``), one sample at a time, then switch the power stage off; the drive
+        stays configured."""
         self._enable = False
         current_a, rate, hip = self._last
-        period_s = self.drive.motor.sample_period_s
-        steps = int(round(self.params.stop_ramp_s / period_s))
-        if self.drive.fault is None and math.isfinite(current_a) and current_a != 0.0:
-            for k in range(steps - 1, 0, -1):
-                self.step(current_a * k / steps, rate, hip)
-                time.sleep(period_s)  # the drive's samples are real time
+        ramp = StopRamp(self.drive.motor)
+        ramp.start(current_a)
+        if self.drive.fault is None and ramp.from_a != 0.0:
+            while (i := ramp.next()) != 0.0:
+                self.step(i, rate, hip)
+                time.sleep(self.drive.motor.sample_period_s)  # the drive's samples are real time
         self.drive.disable()
         self._last = (0.0, rate, hip)
 

@@ -10,6 +10,7 @@ import pytest
 from ergoskel_drive import cia402 as S
 from ergoskel_drive.drive import DriveParams
 from ergoskel_drive.plant import TOLERANCE, DrivePlant, replay_params
+from ergoskel_motor_sim.dc_motor import MotorParams
 from ergoskel_runtime.compare import compare
 from ergoskel_runtime.replay import replay_signals
 
@@ -99,7 +100,7 @@ class Recording(DrivePlant):
 
 
 def test_deactivate_ramps_the_current_to_zero_then_switches_the_drive_off():
-    with Recording(drive_params(stop_ramp_s=0.02)) as plant:
+    with Recording(drive_params(), MotorParams(stop_ramp_s=0.02)) as plant:
         plant.configure()
         plant.activate()
         for _ in range(10):

@@ -70,6 +70,10 @@ class MotorParams:
         doc='low-pass on the hip acceleration estimate used for the rotor inertia torque')
     sample_period_s: float = param(0.001, unit='s', low=1e-5, high=0.1, read_only=True,
                                    doc='simulation step (zero-order hold)')
+    stop_ramp_s: float = param(
+        0.05, unit='s', low=0.0, high=1.0, read_only=True,
+        doc='deactivated, shut down or in error, the current ramps from its last command to '
+            'zero over this long (0: at once); a drive then switches its power stage off')
 
 
 def electrical_model(p: MotorParams) -> control.StateSpace:
@@ -102,6 +106,28 @@ class MotorSample:
     voltage_v: float
     motor_speed_rad_s: float
     joint_torque_nm: float
+
+
+class StopRamp:
+    """The current of a motor that has stopped following its commands: from the last one to
+    zero over ``stop_ramp_s``, one sample at a time. A step to zero would not do: the
+    current loop's L di/dt then spikes the voltage past the supervisor's limit (46 V from
+    7 A in one 1 ms sample here), and the trip latches."""
+
+    def __init__(self, params: MotorParams) -> None:
+        self.steps = max(1, round(params.stop_ramp_s / params.sample_period_s))
+        self.left = 0
+        self.from_a = 0.0
+
+    def start(self, last_current_a: float) -> None:
+        self.from_a = last_current_a if math.isfinite(last_current_a) else 0.0
+        self.left = self.steps
+
+    def next(self) -> float:
+        """The current of the next sample [A]: zero once the ramp has ended."""
+        if self.left > 0:
+            self.left -= 1
+        return self.from_a * self.left / self.steps
 
 
 class DcMotor:

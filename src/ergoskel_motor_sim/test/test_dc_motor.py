@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from ergoskel_common.params import build
-from ergoskel_motor_sim.dc_motor import DcMotor, MotorParams
+from ergoskel_motor_sim.dc_motor import DcMotor, MotorParams, StopRamp
 
 P = MotorParams()
 N, KT, R, L = P.gear_ratio, P.kt_nm_per_a, P.resistance_ohm, P.inductance_h
@@ -70,3 +70,26 @@ def test_non_finite_inputs_are_safe():
     m = DcMotor()
     out = m.step(float('nan'), float('nan'))
     assert out.current_a == 0.0 and math.isfinite(out.joint_torque_nm)
+
+
+def test_stop_ramp_goes_from_the_last_current_to_zero_in_stop_ramp_s():
+    ramp = StopRamp(MotorParams(stop_ramp_s=0.005))  # 5 samples of 1 ms
+    assert ramp.next() == 0.0  # not started: nothing to ramp
+    ramp.start(8.0)
+    assert [ramp.next() for _ in range(6)] == [6.4, 4.8, 3.2, 1.6, 0.0, 0.0]
+    ramp.start(float('nan'))  # an unknown last current ramps from nothing
+    assert ramp.next() == 0.0
+
+
+def test_a_stop_ramp_keeps_the_voltage_within_the_supply_where_a_step_does_not():
+    """Why the motor ramps when it stops following: 7 A to zero in one 1 ms sample needs
+    L di/dt ~ 96 V, past the 48 V supply (and the supervisor's 46 V trip)."""
+    def peak_voltage(currents):
+        m = DcMotor()
+        for _ in range(200):
+            m.step(7.0, 0.0)
+        return max(abs(m.step(i, 0.0).voltage_v) for i in currents)
+    ramp = StopRamp(MotorParams())
+    ramp.start(7.0)
+    assert peak_voltage([0.0] * 5) >= 46.0
+    assert peak_voltage([ramp.next() for _ in range(60)]) < 20.0

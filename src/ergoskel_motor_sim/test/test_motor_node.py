@@ -31,8 +31,8 @@ def test_motor_node(ros):
     try:
         twin = DcMotor()
         # unconfigured: zero current, the hip still moving the motor; then active, and
-        # inactive again
-        steps = [(2.0, 0.3, 0.5, 0.0), (3.0, 0.31, 0.6, 3.0), (3.0, 0.32, 0.6, 0.0)]
+        # inactive again: ramping from 3 A to zero over stop_ramp_s (50 samples)
+        steps = [(2.0, 0.3, 0.5, 0.0), (3.0, 0.31, 0.6, 3.0), (3.0, 0.32, 0.6, 3.0 * 49 / 50)]
         for t, (i_cmd, hip, rate, applied) in enumerate(steps):
             if t == 1:
                 bring_up([node])

@@ -68,6 +68,7 @@ def params_file_for_tests() -> str:
 
 LAYOUTS = ('composed', 'split', 'processes')  # the launch file's, its default first
 DRIVES = ('sim', 'canopen')                    # the launch file's drive:=, its default first
+LAYOUT_DRIVES = tuple((x, d) for d in DRIVES for x in LAYOUTS)
 SAMPLES = 7800  # of the bundled stoop
 VIEWS = 390     # its /tf drawings: the first sample of each 20 ms (view.publish_period_s)
 # Every node computes in float64 from the same float64 inputs as the replay, in the same
@@ -93,6 +94,21 @@ def drive_params_file_for_tests() -> str:
     return str(out)
 
 
+def launch_arguments(bag: Path, layout: str = 'composed', params_file: str | None = None,
+                     keystore: str | None = None, rate: float = RATE, drive: str = 'sim',
+                     play_delay_s: float = PLAY_DELAY_S) -> dict:
+    """The launch file's arguments for the tests: the bag at ``rate`` in ``layout`` with
+    ``drive`` (secured with ``keystore``), running on until the test stops it."""
+    arguments = {'bag': str(bag), 'rate': str(rate), 'play_delay': str(play_delay_s),
+                 'drain_s': '600', 'params_file': params_file or params_file_for_tests(),
+                 'layout': layout, 'drive': drive}
+    if drive != 'sim':
+        arguments['drive_params_file'] = drive_params_file_for_tests()
+    if keystore:
+        arguments.update(secure='true', keystore=keystore)
+    return arguments
+
+
 def launch_graph(bag: Path, layout: str = 'composed', params_file: str | None = None,
                  keystore: str | None = None, beside=(), rate: float = RATE,
                  drive: str = 'sim') -> LaunchDescription:
@@ -100,19 +116,32 @@ def launch_graph(bag: Path, layout: str = 'composed', params_file: str | None = 
     (secured with ``keystore``), the actions ``beside`` it, and ReadyToTest."""
     launch_file = os.path.join(get_package_share_directory('ergoskel_bringup'), 'launch',
                                'ergoskel.launch.py')
-    arguments = {'bag': str(bag), 'rate': str(rate), 'play_delay': str(PLAY_DELAY_S),
-                 'drain_s': '600', 'params_file': params_file or params_file_for_tests(),
-                 'layout': layout, 'drive': drive}
-    if drive != 'sim':
-        arguments['drive_params_file'] = drive_params_file_for_tests()
-    if keystore:
-        arguments.update(secure='true', keystore=keystore)
+    arguments = launch_arguments(bag, layout, params_file, keystore, rate, drive)
     return LaunchDescription([
         IncludeLaunchDescription(PythonLaunchDescriptionSource(launch_file),
                                  launch_arguments=arguments.items()),
         *beside,
         ReadyToTest(),
     ])
+
+
+def launch_layout(layout: str, drive: str):
+    """The bundled bag through the launch file in ``layout`` with ``drive``, and both as the
+    tests' arguments (a launch test's ``generate_test_description``)."""
+    return launch_graph(bag_path(), layout=layout, drive=drive), {'layout': layout,
+                                                                  'drive': drive}
+
+
+def wait_until_active(c: 'Collector', names, timeout_s: float = 30.0) -> dict:
+    """Each managed node of ``names`` -> its state, once all are active or at the timeout."""
+    end = time.monotonic() + timeout_s
+    states = {}
+    while time.monotonic() < end:
+        states = {n: c.state(n) for n in names}
+        if all(s == 'active' for s in states.values()):
+            break
+        time.sleep(0.2)
+    return states
 
 
 def make_keystore(path: Path) -> str:

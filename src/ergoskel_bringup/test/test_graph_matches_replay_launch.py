@@ -13,7 +13,6 @@ the launch brought every managed node to active, and that refused parameters lea
 the node as it was (the match then proves it).
 """
 
-import time
 import unittest
 
 import pytest
@@ -21,8 +20,8 @@ import pytest
 launch_testing = pytest.importorskip(
     'launch_testing', reason='launch_testing (ROS 2 Jazzy) is not installed here')
 
-from graph_harness import (DRIVES, LAYOUTS, Collector, assert_matches_replay,  # noqa: E402
-                           bag_path, launch_graph, wait_for_outputs)
+from graph_harness import (LAYOUT_DRIVES, Collector, assert_matches_replay,  # noqa: E402
+                           launch_layout, wait_for_outputs, wait_until_active)
 from ergoskel_common import contract as C  # noqa: E402
 from ergoskel_drive.plant import TOLERANCE  # noqa: E402
 from ergoskel_runtime import topics as T  # noqa: E402
@@ -31,10 +30,9 @@ TOPICS = T.OUTPUT_TOPICS + (T.TF,)
 
 
 @pytest.mark.launch_test
-@launch_testing.parametrize('layout, drive', [(x, d) for d in DRIVES for x in LAYOUTS])
+@launch_testing.parametrize('layout, drive', LAYOUT_DRIVES)
 def generate_test_description(layout, drive):
-    return launch_graph(bag_path(), layout=layout, drive=drive), {'layout': layout,
-                                                                  'drive': drive}
+    return launch_layout(layout, drive)
 
 
 class TestGraphMatchesReplay(unittest.TestCase):
@@ -49,12 +47,10 @@ class TestGraphMatchesReplay(unittest.TestCase):
 
     def test_graph_matches_replay(self, layout, drive):
         c = self.collector
-        for node in C.layout(layout, drive).values():  # brought up by the launch file
-            for name in (n for n in node if C.NODES[n].managed):
-                end = time.monotonic() + 30.0
-                while c.state(name) != 'active' and time.monotonic() < end:
-                    time.sleep(0.2)
-                self.assertEqual(c.state(name), 'active', name)
+        managed = [n for nodes in C.layout(layout, drive).values() for n in nodes
+                   if C.NODES[n].managed]
+        states = wait_until_active(c, managed)  # brought up by the launch file
+        self.assertEqual(set(states.values()), {'active'}, states)
         # Before the first sample: a refused value changes nothing.
         kp = c.get_parameter('pid', 'kp')
         res = c.set_parameters('pid', kp=-1.0)

@@ -14,7 +14,6 @@ the lift go on, and activates them again. Then:
 * every sample of the bag is still answered, once.
 """
 
-import time
 import unittest
 
 import numpy as np
@@ -26,8 +25,8 @@ launch_testing = pytest.importorskip(
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from lifecycle_msgs.msg import Transition  # noqa: E402
 
-from graph_harness import (DRIVES, LAYOUTS, SAMPLES, Collector, bag_path,  # noqa: E402
-                           launch_graph, wait_for_outputs)
+from graph_harness import (LAYOUT_DRIVES, SAMPLES, Collector, launch_layout,  # noqa: E402
+                           wait_for_outputs, wait_until_active)
 from ergoskel_common import contract as C  # noqa: E402
 from ergoskel_runtime import topics as T  # noqa: E402
 
@@ -41,10 +40,9 @@ IN_FLIGHT = 100
 
 
 @pytest.mark.launch_test
-@launch_testing.parametrize('layout, drive', [(x, d) for d in DRIVES for x in LAYOUTS])
+@launch_testing.parametrize('layout, drive', LAYOUT_DRIVES)
 def generate_test_description(layout, drive):
-    return launch_graph(bag_path(), layout=layout, drive=drive), {'layout': layout,
-                                                                  'drive': drive}
+    return launch_layout(layout, drive)
 
 
 class TestLifecycleMidLift(unittest.TestCase):
@@ -62,11 +60,8 @@ class TestLifecycleMidLift(unittest.TestCase):
     def test_deactivated_mid_lift_the_current_is_zero_and_comes_back(self, layout, drive):
         c = self.c
         loop = ('safety', 'pid', C.DRIVES[drive])
-        for name in loop:  # the launch brought them up
-            end = time.monotonic() + 30.0
-            while c.state(name) != 'active' and time.monotonic() < end:
-                time.sleep(0.2)
-            self.assertEqual(c.state(name), 'active', name)
+        states = wait_until_active(c, loop)  # the launch brought them up
+        self.assertEqual(set(states.values()), {'active'}, states)
 
         commands = c.rows[T.SAFETY_COMMAND.name]
         self.assertTrue(c.spin_until(lambda: len(commands) >= DEACTIVATE_AT, 300),

@@ -16,28 +16,34 @@ Then every output topic must equal the replay sample for sample, the supervisor
 must have stayed armed, and no outsider may have matched a graph endpoint or heard
 a message. Last, the keystore's operator stops the graph and is answered at re-arm:
 the path the outsiders were refused is open to the one enclave the policy names.
+
+The graph is started with ``ros2 launch``, as a user starts it, not inside this
+process as launch_testing would: under SROS2 the launch's own node joins as the
+operator (it brings the managed nodes up), and with Cyclone DDS one process holds
+one enclave's permissions only. Two secured contexts in different enclaves in one
+process make the second's endpoints fail (a launch_testing run found it: this
+test's observer, made after the launch's node, was refused its own parameter
+services).
 """
 
 import functools
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
 import time
-import unittest
 from pathlib import Path
 
 import pytest
 
-launch_testing = pytest.importorskip(
-    'launch_testing', reason='launch_testing (ROS 2 Jazzy) is not installed here')
+pytest.importorskip('sros2', reason='sros2 (ROS 2 Jazzy) is not installed here')
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
-from launch.actions import ExecuteProcess  # noqa: E402
 
 from graph_harness import (LAYOUTS, PLAY_DELAY_S, RATE, SAMPLES, Collector,  # noqa: E402
-                           assert_matches_replay, bag_path, launch_graph, make_keystore,
+                           assert_matches_replay, bag_path, launch_arguments, make_keystore,
                            security_env, wait_for_outputs)
 from ergoskel_common import contract as C  # noqa: E402
 from ergoskel_common import security as S  # noqa: E402
@@ -49,11 +55,17 @@ OUTSIDER = str(Path(__file__).with_name('outsider.py'))
 # processes on the two cores measured: at RATE the seven fell behind and the watchdog
 # tripped once in a colcon test run, so they get half of it.
 RATES = {'composed': RATE, 'split': RATE, 'processes': RATE / 2}
+# Fifteen secured participants (the launch's own among them) authenticate each other
+# pair by pair before the first sample, and a pair matched late loses what was published
+# before it (VOLATILE). Seen once with the seven processes and 6 s: /estimation/bcf_assisted
+# had 6823 of 7800 samples, so required_torque had missed motor answers; which ones was
+# not kept (the failure now says). The seven get longer to authenticate.
+PLAY_DELAYS = {'composed': PLAY_DELAY_S, 'split': PLAY_DELAY_S, 'processes': 20.0}
 
 
 def outsider_s(layout: str) -> float:
     """They try from start-up until after the bag has played."""
-    return PLAY_DELAY_S + SAMPLES / 1000.0 / RATES[layout] + 15.0
+    return PLAY_DELAYS[layout] + SAMPLES / 1000.0 / RATES[layout] + 15.0
 STRANGER = '/ergoskel/stranger'
 
 
@@ -85,71 +97,108 @@ def outsiders(report_dir: Path) -> dict:
             for name, (env, node) in who.items()}
 
 
-@pytest.mark.launch_test
-@launch_testing.parametrize('layout', LAYOUTS)
-def generate_test_description(layout):
-    report_dir = Path(tempfile.mkdtemp(prefix=f'ergoskel_outsiders_{layout}_'))
-    attacks = [ExecuteProcess(cmd=[sys.executable, OUTSIDER, 'attack', str(report),
-                                   str(outsider_s(layout)), node],
-                              additional_env=env, output='screen', name=f'outsider {name}')
-               for name, (env, node, report) in outsiders(report_dir).items()]
-    return launch_graph(bag_path(), layout=layout, keystore=keystores()[0],
-                        beside=attacks, rate=RATES[layout]), {'report_dir': report_dir,
-                                                              'rate': RATES[layout]}
+@pytest.fixture
+def collector():
+    c = Collector(TOPICS, keystore=keystores()[0])
+    diag = []
+    c.node.create_subscription(DiagnosticArray, C.DIAGNOSTICS, diag.append, 100)
+    yield c, diag
+    c.close()
 
 
-class TestOutsidersAreRefused(unittest.TestCase):
+def start(cmd, log: Path, env=None):
+    """A process of its own session, its output to ``log`` (a pipe nobody reads would fill
+    and stall it)."""
+    with open(log, 'w') as out:
+        return subprocess.Popen(cmd, env={**os.environ, **(env or {})}, stdout=out,
+                                stderr=subprocess.STDOUT, start_new_session=True)
 
-    @classmethod
-    def setUpClass(cls):
-        cls.c = Collector(TOPICS, keystore=keystores()[0])
-        cls.diag = []
-        cls.c.node.create_subscription(DiagnosticArray, C.DIAGNOSTICS, cls.diag.append, 100)
 
-    @classmethod
-    def tearDownClass(cls):
-        cls.c.close()
+def stop(procs) -> None:
+    """Ctrl-C each, as a user stops them."""
+    for p in procs:
+        if p.poll() is None:
+            os.killpg(p.pid, signal.SIGINT)
+    for p in procs:
+        try:
+            p.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(p.pid, signal.SIGKILL)
+            p.wait()
 
-    def statuses(self):
-        return [s for m in self.diag for s in m.status]
 
-    def test_outsiders_change_nothing_and_the_operator_is_heard(self, report_dir, rate):
-        c = self.c
-        done, counts = wait_for_outputs(c, TOPICS, rate)
-        self.assertTrue(done, f'not every output arrived, secured: {counts}')
-        assert_matches_replay(c, TOPICS)
-        self.assertTrue(self.statuses(), 'the observer heard no /diagnostics')
-        for s in self.statuses():  # a clean run: armed throughout
-            self.assertEqual((s.level, s.message), (DiagnosticStatus.OK, 'armed'))
+@pytest.mark.parametrize('layout', LAYOUTS)
+def test_outsiders_change_nothing_and_the_operator_is_heard(collector, tmp_path, layout):
+    c, diag = collector
+    rate = RATES[layout]
+    args = launch_arguments(bag_path(), layout=layout, keystore=keystores()[0], rate=rate,
+                            play_delay_s=PLAY_DELAYS[layout])
+    launch_log = tmp_path / 'launch.log'
+    procs = [start(['ros2', 'launch', 'ergoskel_bringup', 'ergoskel.launch.py',
+                    *(f'{k}:={v}' for k, v in args.items())], launch_log)]
+    procs += [start([sys.executable, OUTSIDER, 'attack', str(report), str(outsider_s(layout)),
+                     node], report.with_suffix('.log'), env)
+              for env, node, report in outsiders(tmp_path).values()]
+    try:
+        check(c, diag, tmp_path, rate)
+    except BaseException:
+        stop(procs)
+        print(launch_log.read_text()[-20000:])  # what the graph said, for the failure
+        raise
+    stop(procs)
 
-        reports = {}
-        for name, (_, _, path) in outsiders(report_dir).items():
-            end = time.monotonic() + 60.0
-            while not path.exists() and time.monotonic() < end:
-                c.executor.spin_once(timeout_sec=0.2)
-            self.assertTrue(path.exists(), f'outsider {name} wrote no report')
-            reports[name] = json.loads(path.read_text())
-        for name, r in reports.items():
-            self.assertEqual(r['heard'], 0, f'{name} heard the motor command')
-            self.assertFalse(r['rearm_seen'], f'{name} found /safety/rearm')
-            self.assertEqual(r['answers'], [], name)
-            self.assertEqual(set(r['matched'].values()) - {0}, set(),
-                             f'{name} matched graph subscribers: {r["matched"]}')
-        # Each refused where the policy says: the stranger by its own permissions, at
-        # creation; the rogues (whose own permissions grant it all) only by the graph.
-        self.assertEqual(len(reports['stranger']['refused']), 5, reports['stranger'])
-        self.assertEqual(reports['none']['refused'], [])
-        self.assertIn(C.SAFETY_COMMAND, reports['rogue graph']['matched'])
-        self.assertIn(C.ESTOP, reports['rogue operator']['matched'])
 
-        # The keystore's operator: its e-stop is obeyed and its re-arm answered.
-        report = Path(report_dir) / 'operator.json'
-        env = {**os.environ, **security_env(keystores()[0], S.enclave('operator'))}
-        operator = subprocess.Popen([sys.executable, OUTSIDER, 'operator', str(report), '60',
-                                     'ergoskel_operator'], env=env)
-        stopped = c.spin_until(lambda: any('emergency stop' in s.message
-                                           for s in self.statuses()), timeout_s=60.0)
-        operator.wait(timeout=70)
-        self.assertTrue(stopped, 'the operator\'s e-stop was not obeyed')
-        answers = json.loads(report.read_text())['answers']
-        self.assertEqual(len(answers), 1, 'the operator\'s re-arm was not answered')
+def missing(c) -> str:
+    """Which samples a short topic lacks, by index into the supervisor's command."""
+    every = [t for t, _ in c.rows[C.SAFETY_COMMAND]]
+    out = []
+    for topic, rows in c.rows.items():
+        got = {t for t, _ in rows}
+        lost = [k for k, t in enumerate(every) if t not in got]
+        if lost and topic != T.TF.name:
+            out.append(f'{topic} lacks {len(lost)}, samples {lost[0]} to {lost[-1]}')
+    return '; '.join(out)
+
+
+def check(c, diag, report_dir, rate):
+    def statuses():
+        return [s for m in diag for s in m.status]
+
+    done, counts = wait_for_outputs(c, TOPICS, rate)
+    assert done, f'not every output arrived, secured: {counts}; {missing(c)}'
+    assert_matches_replay(c, TOPICS)
+    assert statuses(), 'the observer heard no /diagnostics'
+    for s in statuses():  # a clean run: armed throughout
+        assert (s.level, s.message) == (DiagnosticStatus.OK, 'armed')
+
+    reports = {}
+    for name, (_, _, path) in outsiders(report_dir).items():
+        end = time.monotonic() + 60.0
+        while not path.exists() and time.monotonic() < end:
+            c.executor.spin_once(timeout_sec=0.2)
+        assert path.exists(), f'outsider {name} wrote no report'
+        reports[name] = json.loads(path.read_text())
+    for name, r in reports.items():
+        assert r['heard'] == 0, f'{name} heard the motor command'
+        assert not r['rearm_seen'], f'{name} found /safety/rearm'
+        assert r['answers'] == [], name
+        assert set(r['matched'].values()) - {0} == set(), \
+            f'{name} matched graph subscribers: {r["matched"]}'
+    # Each refused where the policy says: the stranger by its own permissions, at
+    # creation; the rogues (whose own permissions grant it all) only by the graph.
+    assert len(reports['stranger']['refused']) == 5, reports['stranger']
+    assert reports['none']['refused'] == []
+    assert C.SAFETY_COMMAND in reports['rogue graph']['matched']
+    assert C.ESTOP in reports['rogue operator']['matched']
+
+    # The keystore's operator: its e-stop is obeyed and its re-arm answered.
+    report = Path(report_dir) / 'operator.json'
+    env = {**os.environ, **security_env(keystores()[0], S.enclave('operator'))}
+    operator = subprocess.Popen([sys.executable, OUTSIDER, 'operator', str(report), '60',
+                                 'ergoskel_operator'], env=env)
+    stopped = c.spin_until(lambda: any('emergency stop' in s.message for s in statuses()),
+                           timeout_s=60.0)
+    operator.wait(timeout=70)
+    assert stopped, "the operator's e-stop was not obeyed"
+    answers = json.loads(report.read_text())['answers']
+    assert len(answers) == 1, "the operator's re-arm was not answered"

@@ -100,7 +100,9 @@ def bring_up(context, names) -> LifecycleTransition:
 
 def join_as_operator(context, keystore: str) -> None:
     """Under SROS2 the launch's own node is the one that changes the nodes' states: it joins as
-    the operator's enclave (rcl reads the enclave and keystore when its context starts)."""
+    the operator's enclave (rcl reads the enclave and keystore when its context starts).
+    With Cyclone DDS a process holds one enclave's permissions, so nothing else in the
+    launch's process may join the secured graph in another enclave (docs/security.md)."""
     if hasattr(context.locals, 'ros_adapter'):
         raise RuntimeError("secure:=true: the launch's ROS node was started before the graph "
                            'and is not in the keystore; it could not bring the nodes up')

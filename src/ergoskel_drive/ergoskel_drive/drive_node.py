@@ -20,7 +20,9 @@ Configured but not active, each command is still one SYNC at zero torque, and th
 drive's answer is published: the loop sees the motor as it is (no current), not
 silence. A drive fault (lost heartbeat, EMCY, out of operation enabled, SYNC
 overrun, quiet bus) is published on /diagnostics at once, and the drive then gets
-zero torque until the node is activated again.
+zero torque until the node is activated again. A fault that comes while no command
+does (the drive's own quick stop when the supervisor has died: no command within
+its RPDO deadline) is published within a heartbeat period, from a timer.
 """
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -60,6 +62,7 @@ class DriveNode(LifecycleNode):
         self.plant: DrivePlant | None = None
         self.active = False
         self.reported = 0  # drive faults already on /diagnostics
+        self.create_timer(self.params.config.heartbeat_period_s, self.on_quiet_faults)
 
     # --- lifecycle ---------------------------------------------------------------------------
 
@@ -150,6 +153,11 @@ class DriveNode(LifecycleNode):
             self.electrical_out.publish(t)
             if len(plant.faults) > self.reported:
                 self.report_faults(t)
+
+    def on_quiet_faults(self):
+        plant = self.plant
+        if plant is not None and len(plant.faults) > self.reported:
+            self.report_faults(self.get_clock().now().nanoseconds)
 
     # --- diagnostics -------------------------------------------------------------------------
 

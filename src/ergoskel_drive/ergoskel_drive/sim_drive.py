@@ -33,6 +33,8 @@ from ergoskel_motor_sim.dc_motor import DcMotor, MotorParams
 from . import cia402 as S
 
 EDS = os.path.join(os.path.dirname(os.path.abspath(__file__)), 'ergoskel_drive.eds')
+# Samples of its current loop a stopping drive runs to reach zero (3 do from 12 A at rest).
+ZERO_STEPS_MAX = 100
 FAULTS = ('heartbeat', 'over_current', 'following_error', 'disable', 'overrun', 'quiet')
 INT16 = 32767
 LIVE = ('Statusword', 'Modes of operation display', 'Torque actual value', 'Current actual value',
@@ -232,10 +234,14 @@ class SimulatedDrive:
         self._emcy(code)
 
     def _zero(self, state: str) -> None:
-        """The power stage stops driving current: one step of the current loop to zero."""
+        """The power stage stops driving current: its current loop runs on to zero by
+        itself, SYNC or not (from 4 A one sample leaves 0.3 A: the supply bounds di/dt)."""
         self.state = state
         self.demand_a = 0.0
-        self.out = self.motor.step(0.0, self.hip[1])
+        for _ in range(ZERO_STEPS_MAX):
+            self.out = self.motor.step(0.0, self.hip[1])
+            if abs(self.out.current_a) < 1e-9:
+                break
 
     def _emcy(self, code: int) -> None:
         self.emcys.append(code)

@@ -159,6 +159,21 @@ def test_a_drive_fault_goes_to_diagnostics_and_the_current_to_zero(graph):
     assert current == pytest.approx(2.0, abs=0.01)
 
 
+def test_when_the_commands_stop_the_drive_quick_stops_and_the_node_says_so(graph):
+    """The supervisor died: no command comes, so none is answered, and the drive's RPDO
+    deadline (0.2 s here) quick-stops the motor; its EMCY reaches /diagnostics all the same."""
+    node, probe, life = graph()
+    assert life.set(Transition.TRANSITION_CONFIGURE) and life.set(Transition.TRANSITION_ACTIVATE)
+    t = itertools.count(1_000_000, 1_000_000)
+    for _ in range(20):
+        current, _ = command(probe, next(t), 4.0)
+    assert current == pytest.approx(4.0, abs=0.01)
+    probe.spin_until(lambda: any(s.level == DiagnosticStatus.ERROR for s in statuses(probe)))
+    error = [s for s in statuses(probe) if s.level == DiagnosticStatus.ERROR][0]
+    assert error.message.startswith('emcy: EMCY 0x8250') and 'RPDO deadline' in error.message
+    assert off(node.plant.sim.current_a) and node.plant.sim.state != S.ENABLED
+
+
 def test_configure_fails_with_the_reason_when_no_drive_answers(graph):
     node, probe, life = graph(simulated=False, find_timeout_s=0.1)
     assert not life.set(Transition.TRANSITION_CONFIGURE)

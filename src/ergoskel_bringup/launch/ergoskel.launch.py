@@ -22,6 +22,11 @@ with the parameter file's ``drive.simulated``, the simulated drive in its proces
 docs/drive.md) in its place, in the processes ``graph_canopen``, ``loop_canopen`` or
 ``drive``.
 
+With ``realtime:=true`` the processes of the loop (those that hold the supervisor, the
+PID or the motor or drive: ``loop`` in the split layout) run under SCHED_FIFO with
+their memory locked, and on ``realtime_cpus`` where given (docs/ros2.md, "Real-time");
+a user without real-time rights is told so in one line, and the graph runs on.
+
 The supervisor, the PID and the motor or drive are managed nodes. They start
 unconfigured, commanding zero current, and the launch brings each to active
 through launch_ros lifecycle events (configure, then activate), in whichever
@@ -155,6 +160,12 @@ def generate_launch_description():
                               default_value=PathJoinSubstitution([config, 'drive.yaml']),
                               description="the drive node's parameters (drive:=canopen): "
                               'its bus, deadlines and motor'),
+        DeclareLaunchArgument('realtime', default_value='false', choices=['true', 'false'],
+                              description="the loop's processes at real-time priority "
+                              '(SCHED_FIFO, memory locked)'),
+        DeclareLaunchArgument('realtime_cpus', default_value='',
+                              description="with realtime:=true, the CPUs the loop's "
+                              "processes run on: '1', '0,2-3' (default: any)"),
         DeclareLaunchArgument(
             'use_sim_time', description='run on the bag clock (default: when a bag is played)',
             default_value=PythonExpression(["'true' if '", LaunchConfiguration('bag'),
@@ -193,9 +204,15 @@ def generate_launch_description():
         given = parameters
         if drive != 'sim':  # its block is read by the drive node alone
             given = [params_file, LaunchConfiguration('drive_params_file'), *parameters[1:]]
+        realtime = []
+        if LaunchConfiguration('realtime').perform(context) == 'true':
+            realtime = ['--realtime', '--cpus', LaunchConfiguration('realtime_cpus').perform(
+                context)]
+        loop = {p for p, names in C.layout(layout, drive).items()
+                if any(C.NODES[n].managed for n in names)}
         return [*(Node(package=pkg, executable=exe, name=name, output='screen',
                        parameters=given, ros_arguments=['--enclave', path],
-                       additional_env=security())
+                       arguments=realtime if exe in loop else [], additional_env=security())
                   for pkg, exe, name, path in processes(layout, drive)),
                 bring_up(context, managed)]
 

@@ -20,10 +20,13 @@ if unprivileged:  # no real-time rights: no rtprio, 64 KiB of memlock, no root t
     resource.setrlimit(resource.RLIMIT_RTPRIO, (0, 0))
     resource.setrlimit(resource.RLIMIT_MEMLOCK, (65536, 65536))
     if os.getuid() == 0:
-        os.setuid(65534)
+        try:
+            os.setuid(65534)
+        except PermissionError:  # a container's root without CAP_SETUID
+            pass
 refused = go_realtime(priority=10, cpus=set(cpus) if cpus else None)
 print(json.dumps({'refused': refused, 'fifo': os.sched_getscheduler(0) == os.SCHED_FIFO,
-                  'cpus': sorted(os.sched_getaffinity(0))}))
+                  'cpus': sorted(os.sched_getaffinity(0)), 'root': os.getuid() == 0}))
 '''
 
 
@@ -41,6 +44,8 @@ def test_fifo_is_taken_exactly_when_not_refused():
 
 def test_without_real_time_rights_each_refusal_is_one_line_and_it_goes_on():
     got = child(unprivileged=True)
+    if got['root']:
+        pytest.skip('root here cannot drop to an unprivileged user: no refusal to see')
     assert not got['fifo']
     fifo, memory = got['refused']
     assert 'SCHED_FIFO priority 10 refused' in fifo and 'rtprio' in fifo

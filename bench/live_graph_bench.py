@@ -3,7 +3,7 @@
 Run by hand where ROS 2 Jazzy and the built workspace are sourced:
 
     python bench/live_graph_bench.py [--seconds 10] [--bag bags/stoop_10kg] [--only LABEL]
-                                     [--secure]
+                                     [--secure] [--realtime] [--load]
 
 Measures, side by side in this one run, for each layout of the launch file
 (``processes``: one process per node; ``split``: two processes; ``composed``: one):
@@ -20,7 +20,16 @@ Measures, side by side in this one run, for each layout of the launch file
   enclave, the source as ``/ergoskel/player`` and the sink as ``/ergoskel/observer``
   (docs/security.md): what authentication, encryption and access control cost;
 
-and then each node's per-message cost: the eight nodes composed in this one process
+``--realtime`` starts the graph's loop processes (those with the supervisor, the PID
+and the motor) with ``--realtime``, as the launch file's ``realtime:=true`` does;
+``--load`` keeps one core busy beside every configuration (a process spinning in
+Python), as other work on a device would.
+
+The managed nodes (supervisor, PID, motor) start unconfigured from ``ros2 run``; a
+process of the operator's brings them to active through their change_state services
+before the source plays, as the launch file does.
+
+And then each node's per-message cost: the eight nodes composed in this one process
 fed the bag's samples as fast as they go, the time spent in each node's callbacks per
 sample (its Python, with the stage math and the publishes; the DDS take of an input
 from another process comes on top, in the CPU column above), the median of five rounds
@@ -229,6 +238,28 @@ def graph_nodes():
     return nodes
 
 
+def bring_up_remotely(names, timeout_s: float = 60.0) -> None:
+    """Configure and activate the managed nodes ``names`` of the started graph through their
+    change_state services, as ``ros2 lifecycle set`` does (as the launch file does, the
+    ``ros2 run`` processes starting unconfigured, at zero current)."""
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+
+    node = rclpy.create_node('ergoskel_operator')  # the operator enclave's node
+    try:
+        for name in names:
+            client = node.create_client(ChangeState, f'/{name}/change_state')
+            if not client.wait_for_service(timeout_sec=timeout_s):
+                raise RuntimeError(f'bench: no /{name}/change_state in {timeout_s} s')
+            for t in (Transition.TRANSITION_CONFIGURE, Transition.TRANSITION_ACTIVATE):
+                future = client.call_async(ChangeState.Request(transition=Transition(id=t)))
+                rclpy.spin_until_future_complete(node, future, timeout_sec=timeout_s)
+                if not (future.done() and future.result().success):
+                    raise RuntimeError(f'bench: /{name} refused transition {t}')
+    finally:
+        node.destroy_node()
+
+
 def run_role(args) -> None:
     """One process of a configuration; writes what it measured to ``args.result``."""
     from geometry_msgs.msg import Vector3Stamped
@@ -241,6 +272,12 @@ def run_role(args) -> None:
         Path(args.result).write_text(json.dumps(node_cost(args)))
         return
     rclpy.init(args=['--ros-args', '--params-file', args.params])
+    if args.role.startswith('bring-up'):
+        bring_up_remotely(args.role.split(':')[1].split(','))
+        Path(args.ready).touch()
+        Path(args.result).write_text('{}')
+        rclpy.try_shutdown()
+        return
     ex = make_executor()
     nodes, source, got = [], None, []
     if args.role == 'chain-source':
@@ -301,6 +338,12 @@ def node_cost(args, warm: int = 1000, rounds: int = 5, samples: int = 1000) -> d
     from ergoskel_common.ros_io import StampedPublisher, streams_of
 
     rclpy.init(args=['--ros-args', '--params-file', args.params])
+    if args.role.startswith('bring-up'):
+        bring_up_remotely(args.role.split(':')[1].split(','))
+        Path(args.ready).touch()
+        Path(args.result).write_text('{}')
+        rclpy.try_shutdown()
+        return
     ex = make_executor()
     nodes = graph_nodes()
     feeder = rclpy.create_node('bench_feeder')
@@ -352,8 +395,12 @@ def _spawn(role, work, args, env):
     return subprocess.Popen(cmd, env=env, start_new_session=True), files
 
 
+LOOP_PROCESSES = ('loop', 'graph', 'pid', 'safety', 'motor')  # with a managed node
+
+
 def _ros2_run(pkg, exe, args, env, secure=False):
-    cmd = ['ros2', 'run', pkg, exe, '--ros-args', '--params-file', str(args.params)]
+    realtime = ['--realtime'] if args.realtime and exe in LOOP_PROCESSES else []
+    cmd = ['ros2', 'run', pkg, exe, *realtime, '--ros-args', '--params-file', str(args.params)]
     if secure:  # each process of a layout is the enclave of its name
         cmd += ['--enclave', f'/ergoskel/{exe}']
     return subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL,
@@ -417,6 +464,8 @@ def run_config(label: str, args, env: dict) -> dict:
         load = os.getloadavg()[0]
         lost0 = udp_rcvbuf_errors()
         procs = []      # (Popen, files or None, name)
+        burner = subprocess.Popen([sys.executable, '-c', 'while True: pass'],
+                                  start_new_session=True) if args.load else None
         if kind == 'chain':
             for group in CHAIN_LAYOUTS[layout]:
                 role = 'chain-relays:' + ','.join(map(str, group))
@@ -426,6 +475,12 @@ def run_config(label: str, args, env: dict) -> dict:
         else:
             procs += [(_ros2_run(pkg, exe, args, env, secure), None, exe)
                       for pkg, exe in GRAPH_LAYOUTS[layout]]
+            operator = dict(env, ROS_SECURITY_ENCLAVE_OVERRIDE='/ergoskel/operator') \
+                if secure else env
+            up, files = _spawn('bring-up:pid,safety,motor', work, args, operator)
+            up.wait()
+            if not files['ready'].exists():
+                raise RuntimeError(f'{label}: the loop\'s managed nodes were not brought up')
         procs.append((*_spawn(f'{kind}-sink', work, args, sink_env), 'sink'))
         for _, files, _ in procs:
             while files is not None and not files['ready'].exists():
@@ -445,6 +500,8 @@ def run_config(label: str, args, env: dict) -> dict:
         time.sleep(0.5)
         for p, _, _ in procs:
             _stop(p)
+        if burner is not None:
+            _stop(burner)
         results = {name: json.loads(files['result'].read_text())
                    for _, files, name in procs + [source]
                    if files is not None and files['result'].exists()}
@@ -522,6 +579,10 @@ def main() -> None:
                     'node costs (repeatable; default: all, then the node costs)')
     ap.add_argument('--secure', action='store_true',
                     help='run each graph configuration secured too (SROS2), beside the plain')
+    ap.add_argument('--realtime', action='store_true',
+                    help="the graph's loop processes at real-time priority (--realtime)")
+    ap.add_argument('--load', action='store_true',
+                    help='keep one core busy beside every configuration')
     ap.add_argument('--role', help=argparse.SUPPRESS)
     for hidden in ('--ready', '--result', '--stop'):
         ap.add_argument(hidden, help=argparse.SUPPRESS)
@@ -543,6 +604,8 @@ def main() -> None:
         if label != 'cost':
             rows.append(run_config(label, args, dict(os.environ, ROS_DOMAIN_ID=str(100 + k))))
     if rows:
+        print(f'loop processes at real-time priority: {"yes" if args.realtime else "no"}; '
+              f'one core kept busy beside: {"yes" if args.load else "no"}')
         report(rows, args.seconds)
     if 'cost' in only:
         with tempfile.TemporaryDirectory() as tmp:

@@ -95,11 +95,11 @@ def drive_params_file_for_tests() -> str:
 
 
 def launch_arguments(bag: Path, layout: str = 'composed', params_file: str | None = None,
-                     keystore: str | None = None, rate: float = RATE, drive: str = 'sim',
-                     play_delay_s: float = PLAY_DELAY_S) -> dict:
+                     keystore: str | None = None, rate: float = RATE,
+                     drive: str = 'sim') -> dict:
     """The launch file's arguments for the tests: the bag at ``rate`` in ``layout`` with
     ``drive`` (secured with ``keystore``), running on until the test stops it."""
-    arguments = {'bag': str(bag), 'rate': str(rate), 'play_delay': str(play_delay_s),
+    arguments = {'bag': str(bag), 'rate': str(rate), 'play_delay': str(PLAY_DELAY_S),
                  'drain_s': '600', 'params_file': params_file or params_file_for_tests(),
                  'layout': layout, 'drive': drive}
     if drive != 'sim':

@@ -55,17 +55,11 @@ OUTSIDER = str(Path(__file__).with_name('outsider.py'))
 # processes on the two cores measured: at RATE the seven fell behind and the watchdog
 # tripped once in a colcon test run, so they get half of it.
 RATES = {'composed': RATE, 'split': RATE, 'processes': RATE / 2}
-# Fifteen secured participants (the launch's own among them) authenticate each other
-# pair by pair before the first sample, and a pair matched late loses what was published
-# before it (VOLATILE). Seen once with the seven processes and 6 s: /estimation/bcf_assisted
-# had 6823 of 7800 samples, so required_torque had missed motor answers; which ones was
-# not kept (the failure now says). The seven get longer to authenticate.
-PLAY_DELAYS = {'composed': PLAY_DELAY_S, 'split': PLAY_DELAY_S, 'processes': 20.0}
 
 
 def outsider_s(layout: str) -> float:
     """They try from start-up until after the bag has played."""
-    return PLAY_DELAYS[layout] + SAMPLES / 1000.0 / RATES[layout] + 15.0
+    return PLAY_DELAY_S + SAMPLES / 1000.0 / RATES[layout] + 15.0
 STRANGER = '/ergoskel/stranger'
 
 
@@ -131,8 +125,7 @@ def stop(procs) -> None:
 def test_outsiders_change_nothing_and_the_operator_is_heard(collector, tmp_path, layout):
     c, diag = collector
     rate = RATES[layout]
-    args = launch_arguments(bag_path(), layout=layout, keystore=keystores()[0], rate=rate,
-                            play_delay_s=PLAY_DELAYS[layout])
+    args = launch_arguments(bag_path(), layout=layout, keystore=keystores()[0], rate=rate)
     launch_log = tmp_path / 'launch.log'
     procs = [start(['ros2', 'launch', 'ergoskel_bringup', 'ergoskel.launch.py',
                     *(f'{k}:={v}' for k, v in args.items())], launch_log)]
@@ -149,7 +142,9 @@ def test_outsiders_change_nothing_and_the_operator_is_heard(collector, tmp_path,
 
 
 def missing(c) -> str:
-    """Which samples a short topic lacks, by index into the supervisor's command."""
+    """Which samples a short topic lacks, by index into the supervisor's command (the seven
+    secured processes once lost bcf_assisted's samples 2848 to 6799, mid-lift: not yet
+    understood, docs/ros2.md)."""
     every = [t for t, _ in c.rows[C.SAFETY_COMMAND]]
     out = []
     for topic, rows in c.rows.items():

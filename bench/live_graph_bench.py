@@ -338,12 +338,6 @@ def node_cost(args, warm: int = 1000, rounds: int = 5, samples: int = 1000) -> d
     from ergoskel_common.ros_io import StampedPublisher, streams_of
 
     rclpy.init(args=['--ros-args', '--params-file', args.params])
-    if args.role.startswith('bring-up'):
-        bring_up_remotely(args.role.split(':')[1].split(','))
-        Path(args.ready).touch()
-        Path(args.result).write_text('{}')
-        rclpy.try_shutdown()
-        return
     ex = make_executor()
     nodes = graph_nodes()
     feeder = rclpy.create_node('bench_feeder')

@@ -28,7 +28,7 @@ import time
 
 import canopen
 
-from ergoskel_motor_sim.dc_motor import DcMotor, MotorParams
+from ergoskel_motor_sim.dc_motor import DcMotor, MotorParams, MotorSample
 
 from . import cia402 as S
 
@@ -64,7 +64,11 @@ class SimulatedDrive:
         self.mapped = False
         self.hip = (0.0, 0.0)                   # the wearer's hip: angle rad, speed rad/s
         self.demand_a = 0.0                     # current the drive is asked for, A
-        self.out = self.motor.step(0.0, 0.0)    # the motor at rest
+        # At rest and not yet stepped: its first step takes the hip's speed as it is, as the
+        # motor model's does (a step here at 0 rad/s made a lift that starts moving look
+        # like a jump of acceleration: seen on the public Millard stoops).
+        self.out = MotorSample(current_a=0.0, voltage_v=0.0, motor_speed_rad_s=0.0,
+                               joint_torque_nm=0.0)
         self.master_heartbeat = None            # monotonic time of the commander's last one
         self.last_rpdo = None                   # monotonic time of the last RPDO
         self.quiet = False                      # off the bus: answers nothing
@@ -239,9 +243,9 @@ class SimulatedDrive:
         self.state = state
         self.demand_a = 0.0
         for _ in range(ZERO_STEPS_MAX):
-            self.out = self.motor.step(0.0, self.hip[1])
             if abs(self.out.current_a) < 1e-9:
                 break
+            self.out = self.motor.step(0.0, self.hip[1])
 
     def _emcy(self, code: int) -> None:
         self.emcys.append(code)

@@ -63,7 +63,7 @@ from launch_ros.utilities import LifecycleEventManager
 from lifecycle_msgs.msg import Transition
 
 from ergoskel_common import contract as C
-from ergoskel_common.security import PLAYED, enclave
+from ergoskel_common.security import PLAYED, enclave, environment, participant_env
 
 OUTPUTS = ('/insole/right/forces', '/insole/right/cop', '/insole/right/load', '/estimation/hd',
            '/estimation/required_torque', '/control/spring_torque', '/control/torque_command',
@@ -78,11 +78,6 @@ def _process(name, nodes):
     if nodes == (name,):
         return C.NODES[name].package, name, name, enclave(name)
     return 'ergoskel_bringup', name, None, enclave(name)
-
-
-def processes(layout: str, drive: str) -> tuple:
-    """The executables of a layout with a drive (ergoskel_common.contract.layout)."""
-    return tuple(_process(*p) for p in C.layout(layout, drive).items())
 
 
 class ManagedNode(NamedTuple):
@@ -111,19 +106,8 @@ def join_as_operator(context, keystore: str) -> None:
     if hasattr(context.locals, 'ros_adapter'):
         raise RuntimeError("secure:=true: the launch's ROS node was started before the graph "
                            'and is not in the keystore; it could not bring the nodes up')
-    secured = {'ROS_SECURITY_ENABLE': 'true', 'ROS_SECURITY_STRATEGY': 'Enforce',
-               'ROS_SECURITY_KEYSTORE': keystore,
-               'ROS_SECURITY_ENCLAVE_OVERRIDE': enclave('operator')}
-    before = {k: os.environ.get(k) for k in secured}
-    os.environ.update(secured)
-    try:
+    with environment(participant_env(keystore, enclave('operator'))):
         get_ros_node(context)
-    finally:  # the launch process's own environment, as it was
-        for k, v in before.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 CLOCK_STEP_S = 0.002  # of bag time between two /clock ticks of a played bag
@@ -199,8 +183,8 @@ def generate_launch_description():
                 raise RuntimeError(f'secure:=true needs keystore:= a keystore folder (got '
                                    f'{keystore!r}); make one with: ergoskel security init DIR')
             join_as_operator(context, keystore)
-        managed = [n for names in C.layout(layout, drive).values() for n in names
-                   if C.NODES[n].managed]
+        procs = C.layout(layout, drive)
+        managed = [n for names in procs.values() for n in names if C.NODES[n].managed]
         given = parameters
         if drive != 'sim':  # its block is read by the drive node alone
             given = [params_file, LaunchConfiguration('drive_params_file'), *parameters[1:]]
@@ -208,12 +192,11 @@ def generate_launch_description():
         if LaunchConfiguration('realtime').perform(context) == 'true':
             realtime = ['--realtime', '--cpus', LaunchConfiguration('realtime_cpus').perform(
                 context)]
-        loop = {p for p, names in C.layout(layout, drive).items()
-                if any(C.NODES[n].managed for n in names)}
         return [*(Node(package=pkg, executable=exe, name=name, output='screen',
                        parameters=given, ros_arguments=['--enclave', path],
-                       arguments=realtime if exe in loop else [], additional_env=security())
-                  for pkg, exe, name, path in processes(layout, drive)),
+                       arguments=realtime if set(procs[exe]) & set(managed) else [],
+                       additional_env=security())
+                  for pkg, exe, name, path in (_process(*p) for p in procs.items())),
                 bring_up(context, managed)]
 
     record = ExecuteProcess(

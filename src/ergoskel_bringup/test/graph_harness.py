@@ -26,6 +26,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter_client import AsyncParameterClient
 
 from ergoskel_common.ros_io import STREAM_QOS
+from ergoskel_common.security import environment, participant_env
 from ergoskel_runtime import topics as T
 from ergoskel_runtime.bagio import read_topics
 from ergoskel_runtime.codec import get_field
@@ -151,18 +152,6 @@ def make_keystore(path: Path) -> str:
     return str(path)
 
 
-def security_env(keystore: str | None, enclave: str | None = None) -> dict:
-    """ROS_SECURITY_* for a participant: none (``keystore`` None), or ``enclave`` of
-    ``keystore`` with strategy Enforce."""
-    if keystore is None:
-        return {'ROS_SECURITY_ENABLE': 'false'}
-    env = {'ROS_SECURITY_ENABLE': 'true', 'ROS_SECURITY_STRATEGY': 'Enforce',
-           'ROS_SECURITY_KEYSTORE': keystore}
-    if enclave:
-        env['ROS_SECURITY_ENCLAVE_OVERRIDE'] = enclave
-    return env
-
-
 class Collector:
     """Subscribes to every output topic and keeps (stamp, signals) per message."""
 
@@ -171,14 +160,8 @@ class Collector:
         # With a keystore, in the observer enclave: rcl reads the environment at init, and
         # it is put back at once, since what this process launches inherits it.
         self.context = rclpy.Context()
-        saved = dict(os.environ)
-        try:
-            if keystore:
-                os.environ.update(security_env(keystore, '/ergoskel/observer'))
+        with environment(participant_env(keystore, '/ergoskel/observer') if keystore else {}):
             rclpy.init(context=self.context)
-        finally:
-            os.environ.clear()
-            os.environ.update(saved)
         # the observer enclave's own node name (ergoskel_common.security.OUTSIDE)
         self.node = rclpy.create_node('ergoskel_observer', context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)

@@ -44,9 +44,10 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 
 from graph_harness import (LAYOUTS, PLAY_DELAY_S, RATE, SAMPLES, Collector,  # noqa: E402
                            assert_matches_replay, bag_path, launch_arguments, make_keystore,
-                           security_env, wait_for_outputs)
+                           wait_for_outputs)
 from ergoskel_common import contract as C  # noqa: E402
 from ergoskel_common import security as S  # noqa: E402
+from ergoskel_common.security import participant_env  # noqa: E402
 from ergoskel_runtime import topics as T  # noqa: E402
 
 TOPICS = T.OUTPUT_TOPICS + (T.TF,)
@@ -83,10 +84,10 @@ def keystores() -> tuple[str, str]:
 def outsiders(report_dir: Path) -> dict:
     """name -> (environment, node name, report file) of each outsider."""
     ours, rogue = keystores()
-    who = {'none': (security_env(None), 'ergoskel_operator'),
-           'stranger': (security_env(ours, STRANGER), 'ergoskel_operator'),
-           'rogue graph': (security_env(rogue, '/ergoskel/graph'), 'safety'),
-           'rogue operator': (security_env(rogue, '/ergoskel/operator'), 'ergoskel_operator')}
+    who = {'none': (participant_env(None), 'ergoskel_operator'),
+           'stranger': (participant_env(ours, STRANGER), 'ergoskel_operator'),
+           'rogue graph': (participant_env(rogue, '/ergoskel/graph'), 'safety'),
+           'rogue operator': (participant_env(rogue, '/ergoskel/operator'), 'ergoskel_operator')}
     return {name: (env, node, report_dir / f'{name.replace(" ", "_")}.json')
             for name, (env, node) in who.items()}
 
@@ -188,7 +189,7 @@ def check(c, diag, report_dir, rate):
 
     # The keystore's operator: its e-stop is obeyed and its re-arm answered.
     report = Path(report_dir) / 'operator.json'
-    env = {**os.environ, **security_env(keystores()[0], S.enclave('operator'))}
+    env = {**os.environ, **participant_env(keystores()[0], S.enclave('operator'))}
     operator = subprocess.Popen([sys.executable, OUTSIDER, 'operator', str(report), '60',
                                  'ergoskel_operator'], env=env)
     stopped = c.spin_until(lambda: any('emergency stop' in s.message for s in statuses()),

@@ -25,6 +25,7 @@ No ROS here: the generator and the check run, and are tested, anywhere.
 
 from __future__ import annotations
 
+import contextlib
 import fnmatch
 import os
 import xml.etree.ElementTree as ET
@@ -82,7 +83,7 @@ PARAMETER_CALLS = tuple(f'/{n}/{s[2:]}' for n in C.NODES for s in C.NODE_SERVICE
                         if s != '~/get_type_description')
 # `ros2 lifecycle set/get/list` and the launch file's lifecycle events, on the managed nodes
 LIFECYCLE_CALLS = tuple(f'/{n}/{s[2:]}' for n in C.MANAGED for s in C.LIFECYCLE_SERVICES)
-LIFECYCLE_EVENTS = tuple(f'/{n}/{C.LIFECYCLE_EVENTS[2:]}' for n in C.MANAGED)
+TRANSITION_EVENTS = tuple(f'/{n}/{C.LIFECYCLE_EVENTS[2:]}' for n in C.MANAGED)
 # The launch file's own node (launch_ros_<pid>): under SROS2 it joins as the operator, the
 # one that brings the managed nodes up (ergoskel.launch.py).
 LAUNCH_NODE = 'launch_ros_*'
@@ -93,11 +94,40 @@ OUTSIDE = {
     'observer': (_tool('rosbag2_recorder', subscribes=graph_topics(),
                        publishes=('/events/write_split',)),
                  *(_tool(n, subscribes=graph_topics()) for n in ('ergoskel_observer', ROS2CLI))),
-    'operator': (*(_tool(n, publishes=(C.ESTOP,), subscribes=(C.DIAGNOSTICS, *LIFECYCLE_EVENTS),
+    'operator': (*(_tool(n, publishes=(C.ESTOP,), subscribes=(C.DIAGNOSTICS, *TRANSITION_EVENTS),
                          calls=(C.REARM_SERVICE, *PARAMETER_CALLS, *LIFECYCLE_CALLS))
                    for n in ('ergoskel_operator', ROS2CLI)),
-                 _tool(LAUNCH_NODE, subscribes=LIFECYCLE_EVENTS, calls=LIFECYCLE_CALLS)),
+                 _tool(LAUNCH_NODE, subscribes=TRANSITION_EVENTS, calls=LIFECYCLE_CALLS)),
 }
+
+
+def participant_env(keystore: str | None, enclave_path: str | None = None) -> dict:
+    """ROS_SECURITY_* for a participant: unsecured (``keystore`` None), or ``enclave_path``
+    of ``keystore`` with strategy Enforce (None: the enclave its ``--enclave`` names)."""
+    if keystore is None:
+        return {'ROS_SECURITY_ENABLE': 'false'}
+    env = {'ROS_SECURITY_ENABLE': 'true', 'ROS_SECURITY_STRATEGY': 'Enforce',
+           'ROS_SECURITY_KEYSTORE': keystore}
+    if enclave_path:
+        env['ROS_SECURITY_ENCLAVE_OVERRIDE'] = enclave_path
+    return env
+
+
+@contextlib.contextmanager
+def environment(values: dict):
+    """This process's environment with ``values`` for as long as the block runs, then as it
+    was: rcl reads a context's enclave and keystore from it when the context starts, and
+    what the process starts afterwards must not inherit them."""
+    before = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in before.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def enclaves(layouts=None) -> dict:

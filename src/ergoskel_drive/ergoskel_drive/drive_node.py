@@ -27,12 +27,13 @@ its RPDO deadline) is published within a heartbeat period, from a timer.
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Vector3Stamped
-from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from rclpy.lifecycle import TransitionCallbackReturn
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from ergoskel_common import contract as C
 from ergoskel_common.ros_io import StampedPublisher, header, stamp_ns, subscribe
+from ergoskel_common.ros_lifecycle import ManagedNode
 from ergoskel_common.ros_params import StageParameters
 from ergoskel_common.ros_spin import spin
 from ergoskel_motor_sim.dc_motor import MotorParams
@@ -43,7 +44,7 @@ from .plant import DrivePlant
 DIAGNOSTICS_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 
 
-class DriveNode(LifecycleNode):
+class DriveNode(ManagedNode):
 
     NODE_NAME = 'drive'  # contract.DRIVE
 
@@ -60,7 +61,6 @@ class DriveNode(LifecycleNode):
         self.diag_pub = self.create_publisher(DiagnosticArray, C.DIAGNOSTICS, DIAGNOSTICS_QOS)
         subscribe(self, Vector3Stamped, C.SAFETY_COMMAND, self.on_commands)
         self.plant: DrivePlant | None = None
-        self.active = False
         self.reported = 0  # drive faults already on /diagnostics
         self.create_timer(self.params.config.heartbeat_period_s, self.on_quiet_faults)
 
@@ -80,36 +80,29 @@ class DriveNode(LifecycleNode):
         self.report(DiagnosticStatus.OK, 'configured: drive found, PDOs mapped, torque zero')
         return TransitionCallbackReturn.SUCCESS
 
-    def on_activate(self, state) -> TransitionCallbackReturn:
+    def activated(self):
         self.plant.activate()
-        self.active = True
         self.report(DiagnosticStatus.OK, 'active: the drive follows the supervisor')
-        return TransitionCallbackReturn.SUCCESS
-
-    def on_deactivate(self, state) -> TransitionCallbackReturn:
-        self.stop('inactive')
-        return TransitionCallbackReturn.SUCCESS
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
         self.close()
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state) -> TransitionCallbackReturn:
-        self.stop('shut down')
+        done = super().on_shutdown(state)  # ramped down first (stopped), then off the bus
         self.close()
-        return TransitionCallbackReturn.SUCCESS
+        return done
 
     def on_error(self, state) -> TransitionCallbackReturn:
-        self.stop('error')
+        done = super().on_error(state)
         self.close()
-        return TransitionCallbackReturn.SUCCESS  # back to unconfigured
+        return done  # back to unconfigured
 
     def destroy_node(self):
         self.close()  # a process that ends leaves the drive off, not holding its torque
         super().destroy_node()
 
-    def stop(self, why: str) -> None:
-        self.active = False
+    def stopped(self, why: str) -> None:
         if self.plant is not None:
             self.plant.deactivate()
             self.report(DiagnosticStatus.WARN, f'{why}: current ramped to zero, power stage off')

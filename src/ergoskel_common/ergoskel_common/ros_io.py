@@ -20,7 +20,12 @@ serves other streams of the process too (``Stream.sharing``) hands each message 
 them after its own callback. Publishers refill one
 message per topic (:class:`StampedPublisher`), publish it only to DDS
 subscribers that are there, and hand it straight to the streams of nodes
-composed into the same process. Both are found from a node's public lists of
+composed into the same process. Over DDS a stream travels as CDR bytes: subscriptions are
+rclpy's serialized ones (``raw=True``) and publishers publish bytes, both read and
+written by ``wire`` in one ``struct`` call, where rclpy's conversion between its message
+objects and C costs 12-30 us a message (``ERGOSKEL_STREAMS=rosidl`` turns this off, for
+the bench). Topic types stay common_interfaces': ``ros2 topic echo``, ``ros2 bag`` and
+Foxglove read every topic as before. Both are found from a node's public lists of
 subscriptions and publishers (:func:`streams_of`, :func:`stamped_publishers_of`):
 composing needs rclpy's public API only, and sets nothing on rclpy's objects.
 """
@@ -29,6 +34,7 @@ from __future__ import annotations
 
 import array
 import functools
+import os
 import struct
 import weakref
 
@@ -36,9 +42,24 @@ import numpy as np
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped, Vector3Stamped, WrenchStamped
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState, PointCloud2, PointField
 from sensor_msgs_py import point_cloud2
 from std_msgs.msg import Header
+
+from .wire import Wire
+
+# 'cdr' (the default): streams are taken and published as CDR bytes through ``wire``;
+# 'rosidl': as rclpy's message objects, for the bench to measure what ``wire`` saves.
+STREAMS_ENV = 'ERGOSKEL_STREAMS'
+
+
+def _streams_as_cdr() -> bool:
+    choice = os.environ.get(STREAMS_ENV, 'cdr')
+    if choice not in ('cdr', 'rosidl'):
+        raise ValueError(f'{STREAMS_ENV}={choice!r}: expected cdr or rosidl')
+    return choice == 'cdr'
+
 
 STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                         reliability=ReliabilityPolicy.RELIABLE,
@@ -53,7 +74,19 @@ class Stream:
         self.msg_type, self.topic, self.on_messages, self.qos = msg_type, topic, on_messages, qos
         self.delivery = None  # the LocalDelivery of the node's process, once composed
         self.sharing: list[Stream] = []  # streams of composed nodes this one takes DDS for
-        self.subscription = node.create_subscription(msg_type, topic, self.on_message, qos)
+        self.wire = Wire(serialize_message, copy_message)
+        raw = _streams_as_cdr()
+        self.subscription = node.create_subscription(
+            msg_type, topic, self.on_raw if raw else self.on_message, qos, raw=raw)
+
+    def on_raw(self, raw: bytes) -> None:
+        """A message from DDS as its CDR bytes: read by the stream's layout (``wire``), or
+        by rclpy the first time and for a message of any other shape."""
+        msg = self.wire.decode(raw)
+        if msg is None:
+            msg = deserialize_message(raw, self.msg_type)
+            self.wire.learn(msg, raw)
+        self.on_message(msg)
 
     def on_message(self, msg) -> None:
         """A message from DDS, to this stream and those sharing its subscription, in the
@@ -101,6 +134,7 @@ class StampedPublisher:
         self.delivery = None  # the LocalDelivery that empties ``local``
         self.msg = msg_type()
         self.msg.header.frame_id = frame
+        self.wire = Wire(serialize_message, copy_message) if _streams_as_cdr() else None
         _STAMPED[id(self.publisher)] = self
 
     def publish(self, t_ns: int) -> None:
@@ -108,7 +142,8 @@ class StampedPublisher:
         stamp = msg.header.stamp
         stamp.sec, stamp.nanosec = divmod(t_ns, 1_000_000_000)
         if self.publisher.get_subscription_count():
-            self.publisher.publish(msg)
+            raw = self.wire.encode(msg) if self.wire is not None else None
+            self.publisher.publish(msg if raw is None else raw)
         if self.local:
             for queue in self.local:
                 queue.append(msg)

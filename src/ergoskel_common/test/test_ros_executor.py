@@ -23,8 +23,8 @@ from std_srvs.srv import Trigger  # noqa: E402
 from ergoskel_common import ros_executor  # noqa: E402
 from ergoskel_common.ros_executor import EVENTS_SINCE, LocalDelivery, make_executor, \
     rclpy_version  # noqa: E402
-from ergoskel_common.ros_io import STREAM_QOS, StampedPublisher, stamp_ns, streams_of, \
-    subscribe, vector  # noqa: E402
+from ergoskel_common.ros_io import STREAM_QOS, StampedPublisher, copy_message, stamp_ns, \
+    streams_of, subscribe, vector  # noqa: E402
 
 
 OTHER_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # not STREAM_QOS
@@ -270,3 +270,41 @@ def test_a_failing_callback_in_delivery_stops_the_spin(executor):
         a.destroy_node()
         b.destroy_node()
 
+
+
+@pytest.mark.parametrize('streams', ['cdr', 'rosidl'])
+def test_streams_over_dds_as_bytes_read_as_any_subscriber_reads_them(executor, monkeypatch,
+                                                                     streams):
+    """A stream published as CDR bytes (Publisher.publish of bytes) reaches a plain typed
+    subscriber, as ``ros2 topic echo`` is, equal to what was filled; a stream subscribed raw
+    (create_subscription(raw=True)) reads a typed publisher's messages, and a message of
+    another frame, through rclpy's deserializer. With ERGOSKEL_STREAMS=rosidl, the same."""
+    from sensor_msgs.msg import JointState
+
+    from ergoskel_common.ros_io import joint_state
+    monkeypatch.setenv('ERGOSKEL_STREAMS', streams)
+    maker, user = rclpy.create_node('maker'), rclpy.create_node('user')
+    out = StampedPublisher(maker, JointState, '/joints', 'hip')
+    typed = maker.create_publisher(JointState, '/joints', STREAM_QOS)
+    echoed, streamed = [], []
+    user.create_subscription(JointState, '/joints', echoed.append, STREAM_QOS)
+    subscribe(user, JointState, '/joints', streamed.extend)
+    assert (streams_of(user)[0].subscription.raw) == (streams == 'cdr')
+    for node in (maker, user):
+        executor.add_node(node)
+    try:
+        spin_until(executor, lambda: out.publisher.get_subscription_count() == 2)
+        sent = []
+        for k in range(5):
+            out.msg.name = ['hip_flexion', 'torso_flexion']
+            out.msg.position, out.msg.velocity = [0.5 * k, -1.0], [float(k), float('inf')]
+            out.publish(1_000_000 * k)
+            sent.append(copy_message(out.msg))
+        other = joint_state(99, 'elsewhere', ('a', 'b', 'c'), [1.0, 2.0, 3.0], [0.0] * 3)
+        typed.publish(other)
+        sent.append(other)
+        spin_until(executor, lambda: len(echoed) == len(streamed) == 6)
+        assert echoed == sent and streamed == sent
+    finally:
+        maker.destroy_node()
+        user.destroy_node()

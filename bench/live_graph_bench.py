@@ -15,6 +15,9 @@ Measures, side by side in this one run, for each layout of the launch file
   process on ``make_executor``'s executor, ``ERGOSKEL_EXECUTOR`` set to each in turn);
 * ``graph, composed, events, dds``: the eight nodes in one process on EventsExecutor
   without ``LocalDelivery``, every stream over DDS: what in-process delivery is for;
+* ``graph, LAYOUT, events, rosidl``: the graph with its streams taken and published as
+  rclpy's message objects (``ERGOSKEL_STREAMS=rosidl``) instead of CDR bytes through
+  ``ergoskel_common.wire``: what reading and writing the bytes directly saves;
 * with ``--secure``, each ``graph`` configuration again under SROS2 (``..., secure``):
   a keystore from ``ergoskel security init``, strategy Enforce, each process in its
   enclave, the source as ``/ergoskel/player`` and the sink as ``/ergoskel/observer``
@@ -48,7 +51,8 @@ source having stopped). Latency is sink arrival minus the stamp the command carr
 from its sample; ``lag+`` is the median latency of the last tenth of the run minus
 that of the first (a graph that cannot keep up grows it without bound). CPU is each
 process's user+system time from the first sample to a second after the last, its DDS
-threads included, as a share of one core. ``load`` is the
+threads included, in us per sample offered (1000 us a sample is one core at 1 kHz);
+``graph`` sums the graph's processes, without the source and the sink. ``load`` is the
 machine's 1-minute load average when the configuration started; ``lost`` the UDP
 datagrams the kernel dropped meanwhile at a full socket receive buffer (``RcvbufErrors``
 of /proc/net/snmp, the whole machine's): each such sample then waits for the writer's
@@ -272,6 +276,10 @@ def run_role(args) -> None:
         Path(args.result).write_text(json.dumps(node_cost(args)))
         return
     rclpy.init(args=['--ros-args', '--params-file', args.params])
+    if args.role.startswith('message-'):
+        Path(args.result).write_text(json.dumps(message_role(args)))
+        rclpy.try_shutdown()
+        return
     if args.role.startswith('bring-up'):
         bring_up_remotely(args.role.split(':')[1].split(','))
         Path(args.ready).touch()
@@ -379,6 +387,149 @@ def node_cost(args, warm: int = 1000, rounds: int = 5, samples: int = 1000) -> d
     return out
 
 
+# --- what one message costs: its take and its publish, part by part -----------------------
+
+# How a message is taken (a subscriber process) and published (a publisher process).
+TAKES = ('dds', 'raw', 'stream', 'rosidl')
+PUBLISHES = {'dds': 'bytes', 'raw': 'bytes', 'stream': 'bytes', 'rosidl': 'rosidl'}
+
+
+def message_samples(kind: str, n: int = 100):
+    """``n`` messages of a stream type as the graph's nodes fill them (the bag's shapes)."""
+    import numpy as np
+
+    from ergoskel_common import contract as C
+    from ergoskel_common.ros_io import cloud, joint_state, wrench
+    rows = np.arange(16.0).reshape(4, 4)
+    make = {'PointCloud2': lambda k: cloud(k, C.INSOLE_FRAME, C.VOLTAGE_POINT_FIELDS, rows + k),
+            'JointState': lambda k: joint_state(k, C.HIP_FRAME, C.DEVICE_JOINTS,
+                                                [0.1 * k, 0.2], [0.3, 0.4 * k]),
+            'WrenchStamped': lambda k: wrench(k, C.HIP_FRAME, 0.5 * k, 1.5)}[kind]
+    return [make(k) for k in range(n)]
+
+
+def message_role(args) -> dict:
+    """``message-pub:KIND:HOW`` publishes the bench's seconds of KIND at 1 kHz, paced as
+    the source is (HOW: ``rosidl`` rclpy's message, ``bytes`` through wire);
+    ``message-sub:KIND:HOW`` takes them (``rosidl``; ``raw`` bytes, not
+    decoded; ``stream`` ros_io.subscribe, bytes decoded by wire; ``dds`` subscribed but
+    never spun: what DDS alone spends receiving). Each gives its CPU seconds over its
+    messages."""
+    from ergoskel_common.ros_executor import make_executor
+    from ergoskel_common.ros_io import STREAM_QOS, StampedPublisher, subscribe
+    side, kind, how = args.role.split(':')
+    msgs = message_samples(kind)
+    msg_type = type(msgs[0])
+    node = rclpy.create_node('bench_message')
+    count = int(args.seconds * 1000)
+    if side == 'message-pub':
+        out = StampedPublisher(node, msg_type, '/bench/message', msgs[0].header.frame_id)
+        if how == 'rosidl':
+            out.wire = None  # rclpy's own conversion, as ERGOSKEL_STREAMS=rosidl does
+
+        call = [0.0]  # this thread's CPU inside publish: the conversion and DDS's write
+
+        def publish(k, t):
+            out.msg = msgs[k % len(msgs)]
+            t0 = time.thread_time()
+            out.publish(t)
+            call[0] += time.thread_time() - t0
+        source = Source(node, publish, count,
+                        lambda: out.publisher.get_subscription_count() >= 1)
+        Path(args.ready).touch()
+        cpu0 = []
+
+        def start():
+            cpu0.append(sum(os.times()[:2]))
+            Path(args.stop).with_name('go').touch()  # the subscriber counts from here
+        source.on_start = start
+        source.pace()
+        cpu = sum(os.times()[:2]) - cpu0[0]
+        time.sleep(0.5)  # the last ones delivered before this publisher goes
+        node.destroy_node()
+        return {'cpu_s': cpu, 'call_s': call[0], 'count': count}
+    got = [0]
+    # 'dds': the subscription on a node the executor never spins, so DDS receives, no one takes.
+    holder = rclpy.create_node('bench_message_unspun') if how == 'dds' else node
+    if how == 'stream':
+        subscribe(node, msg_type, '/bench/message',
+                  lambda ms: got.__setitem__(0, got[0] + len(ms)))
+    else:
+        holder.create_subscription(msg_type, '/bench/message',
+                                 lambda m: got.__setitem__(0, got[0] + 1), STREAM_QOS,
+                                 raw=how in ('raw', 'dds'))
+    # Spun as the nodes spin (Executor.spin: spin_once in a loop costs more per message); a
+    # 20 Hz timer marks the start and ends the spin, the same for every way of taking.
+    ex = make_executor()
+    ex.add_node(node)
+    marks = []
+    go, stop = Path(args.stop).with_name('go'), Path(args.stop)
+
+    def watch():
+        if not marks and go.exists():
+            marks.append(sum(os.times()[:2]))
+        if stop.exists():
+            marks.append(sum(os.times()[:2]))
+            rclpy.try_shutdown()
+    node.create_timer(0.05, watch)
+    Path(args.ready).touch()
+    try:
+        ex.spin()
+    except Exception:  # ExternalShutdownException: the watch ended it
+        pass
+    cpu = marks[-1] - marks[0]
+    return {'cpu_s': cpu, 'got': got[0]}
+
+
+def message_costs(args, env: dict, rounds: int = 3) -> list[str]:
+    """Rows of what a take and a publish cost, in us of CPU a message, for each stream type
+    the source sends and one the stages send: the median of ``rounds`` runs of each way,
+    the ways run in turn within a round (a burst elsewhere on the machine moves one run)."""
+    import numpy as np
+
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        for kind in ('PointCloud2', 'JointState', 'WrenchStamped'):
+            runs = {how: [] for how in TAKES}
+            for _ in range(rounds):
+                for how in TAKES:
+                    runs[how].append(_message_run(work, args, env, kind, PUBLISHES[how], how))
+
+            def med(how, side):
+                return float(np.median([r[side] for r in runs[how]]))
+            take = {how: med(how, 'sub') for how in TAKES}
+            rows.append(
+                f'{kind:<14} take: DDS receiving {take["dds"]:.0f}, + executor and take '
+                f'{take["raw"] - take["dds"]:.0f} (bytes {take["raw"]:.0f}), + wire decode '
+                f'{take["stream"] - take["raw"]:.0f} (stream {take["stream"]:.0f}); rclpy '
+                f'message {take["rosidl"]:.0f} (its conversion '
+                f'{take["rosidl"] - take["raw"]:.0f}).'
+                f' publish call: bytes through wire {med("stream", "call"):.0f}, rclpy message '
+                f'{med("rosidl", "call"):.0f}')
+    return rows
+
+
+def _message_run(work: Path, args, env: dict, kind: str, put: str, take: str) -> dict:
+    """One publisher and one subscriber: us of CPU a message, the subscriber's process
+    (``sub``) and the publisher's thread inside its publish calls (``call``)."""
+    for f in work.glob('*'):
+        f.unlink()
+    sub = _spawn(f'message-sub:{kind}:{take}', work, args, env)
+    while not sub[1]['ready'].exists():
+        time.sleep(0.02)
+    pub = _spawn(f'message-pub:{kind}:{put}', work, args, env)
+    pub[0].wait()
+    (work / 'stop').touch()
+    sub[0].wait()
+    sent = json.loads(pub[1]['result'].read_text())
+    got = json.loads(sub[1]['result'].read_text())
+    if take != 'dds' and got['got'] != sent['count']:
+        raise RuntimeError(f'message bench: {got["got"]} of {sent["count"]} taken')
+    return {'sub': 1e6 * got['cpu_s'] / sent['count'],
+            'call': 1e6 * sent['call_s'] / sent['count']}
+
+
 # --- the orchestra -------------------------------------------------------------------------
 
 def _spawn(role, work, args, env):
@@ -438,9 +589,10 @@ def run_config(label: str, args, env: dict) -> dict:
     kind, layout, executor, *rest = label.split(', ')
     dds, secure = 'dds' in rest, 'secure' in rest
     # The source and the sink on EventsExecutor always: the executor compared is the one
-    # of the processes between them.
+    # of the processes between them; and so with the streams' messages.
     ends = dict(env, ERGOSKEL_EXECUTOR='events')
-    env = dict(env, ERGOSKEL_EXECUTOR=executor)
+    env = dict(env, ERGOSKEL_EXECUTOR=executor,
+               ERGOSKEL_STREAMS='rosidl' if 'rosidl' in rest else 'cdr')
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         if secure:  # a keystore of this domain (permissions name it), made as a user would
@@ -514,6 +666,7 @@ def labels(secure: bool = True) -> list[str]:
         for ex in EXECUTORS:
             out += [f'graph, {layout}, {ex}'] + ([f'graph, {layout}, {ex}, secure']
                                                  if secure else [])
+        out.append(f'graph, {layout}, events, rosidl')
     return out + ['graph, composed, events, dds']
 
 
@@ -527,7 +680,7 @@ def report(rows, seconds):
 
     print(f'{"configuration":<30} {"offered":>8} {"on time":>7} {"in":>6} {"out":>6} '
           f'{"dropped":>7} {"p50 ms":>7} {"p99 ms":>7} {"max ms":>7} {"lag+ ms":>8} '
-          f'{"wd":>5} {"load":>5} {"lost":>5}  CPU % per process')
+          f'{"wd":>5} {"load":>5} {"lost":>5} {"graph":>6}  CPU us per sample per process')
     base, plain = {}, {}
     for r in rows:
         # Commands of the samples sent, once each; the supervisor's watchdog ticks (half a
@@ -542,14 +695,19 @@ def report(rows, seconds):
         p50, p99, mx = (np.percentile(lat, q) if n else float('nan') for q in (50, 99, 100))
         tenth = max(n // 10, 1)
         growth = (np.median(lat[-tenth:]) - np.median(lat[:tenth])) if n else float('nan')
-        cpu = ', '.join(f'{k} {100 * v / (seconds + 1.0):.0f}' for k, v in r['cpu_s'].items())
+        per = 1e6 / max(r['sent'], 1)  # CPU seconds to us per sample offered
+        cpu = ', '.join(f'{k} {v * per:.0f}' for k, v in r['cpu_s'].items())
         print(f'{r["label"]:<30} {r["sent"] / seconds:7.0f}Hz '
               f'{100 * (1 - r["late"] / max(r["sent"], 1)):6.0f}% {r["sent"]:6d} {n:6d} '
               f'{r["sent"] - n:7d} {p50:7.2f} {p99:7.2f} {mx:7.1f} {growth:8.2f} {ticks:5d} '
-              f'{r["load"]:5.1f} {r["lost"]:5d}  {cpu}')
+              f'{r["load"]:5.1f} {r["lost"]:5d} {_graph_cpu(r) * per:6.0f}  {cpu}')
         kind, layout, executor, *rest = r['label'].split(', ')
         if kind == 'chain':
             base[layout, executor] = p99
+        elif 'rosidl' in rest and (layout, executor) in plain:
+            print(f'{"":<30} CDR streams (wire) / rclpy messages ({layout}): p99 '
+                  f'{plain[layout, executor][1] / p99:.2f}, graph CPU per sample '
+                  f'{plain[layout, executor][2] / _graph_cpu(r):.2f}')
         elif 'secure' in rest and (layout, executor) in plain:
             print(f'{"":<30} secured / plain ({layout}, {executor}): p50 '
                   f'{p50 / plain[layout, executor][0]:.2f}, p99 '
@@ -569,8 +727,9 @@ def main() -> None:
     ap.add_argument('--params', default=str(REPO / 'src' / 'ergoskel_bringup' / 'config' /
                                             'ergoskel.yaml'))
     ap.add_argument('--only', action='append',
-                    help='a configuration label, e.g. "graph, split, events", or "cost" for the '
-                    'node costs (repeatable; default: all, then the node costs)')
+                    help='a configuration label, e.g. "graph, split, events", "cost" for the '
+                    'node costs or "message" for the parts of a message\'s cost (repeatable; '
+                    'default: all, then the node costs and the message parts)')
     ap.add_argument('--secure', action='store_true',
                     help='run each graph configuration secured too (SROS2), beside the plain')
     ap.add_argument('--realtime', action='store_true',
@@ -589,13 +748,13 @@ def main() -> None:
         run_role(args)
         return
     rows = []
-    only = args.only or labels(args.secure) + ['cost']
+    only = args.only or labels(args.secure) + ['cost', 'message']
     for label in only:
-        if label not in labels() + ['cost']:
+        if label not in labels() + ['cost', 'message']:
             raise SystemExit(f'live_graph_bench: no configuration {label!r}; one of: '
                              + '; '.join(labels() + ['cost']))
     for k, label in enumerate(only):  # a DDS domain each: no cross-talk
-        if label != 'cost':
+        if label not in ('cost', 'message'):
             rows.append(run_config(label, args, dict(os.environ, ROS_DOMAIN_ID=str(100 + k))))
     if rows:
         print(f'loop processes at real-time priority: {"yes" if args.realtime else "no"}; '
@@ -610,6 +769,11 @@ def main() -> None:
         print('per-message cost, us per sample (median of 5 rounds of 1000), composed on '
               'EventsExecutor without DDS between the nodes: ' + ', '.join(f'{k} {v:.0f}' for k, v in cost.items())
               + f'; all {sum(cost.values()):.0f}')
+    if 'message' in only:
+        print('a message between two processes, us of CPU (EventsExecutor, 1 kHz, '
+              f'{args.seconds:g} s each way):')
+        for line in message_costs(args, dict(os.environ, ROS_DOMAIN_ID='98')):
+            print('  ' + line)
 
 
 if __name__ == '__main__':

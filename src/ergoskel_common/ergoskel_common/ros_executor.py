@@ -147,4 +147,5 @@ class LocalDelivery:
                 batch = queue[:]
                 queue.clear()
                 on_messages(batch)
+                del batch  # free to refill now, not copied (StampedPublisher.msg)
         return busy

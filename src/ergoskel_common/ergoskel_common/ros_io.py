@@ -36,6 +36,7 @@ import array
 import functools
 import os
 import struct
+import sys
 import weakref
 
 import numpy as np
@@ -123,8 +124,11 @@ class StampedPublisher:
     As rclcpp does with intra-process delivery, a message goes to DDS only when a
     subscriber is matched (a VOLATILE sample with none is dropped by DDS anyway,
     after costing its conversion), and to ``local``, the queues of streams in this
-    process (``LocalDelivery``), as the object itself: ``msg`` is then a copy of it
-    to refill, with every field as published.
+    process (``LocalDelivery``), as the object itself. A stream callback reads the
+    messages it is given and keeps none (the nodes keep numbers), so the object is free
+    to refill again once delivered: ``msg`` gives it back then, and a copy of it, with
+    every field as published, only while a queue or anything else still holds it
+    (CPython's reference count says so: 3-14 us a copy saved on most publishes).
     """
 
     def __init__(self, node, msg_type, topic: str, frame: str, qos: QoSProfile = STREAM_QOS):
@@ -132,10 +136,26 @@ class StampedPublisher:
         self.topic, self.msg_type = topic, msg_type
         self.local: list[list] = []
         self.delivery = None  # the LocalDelivery that empties ``local``
-        self.msg = msg_type()
-        self.msg.header.frame_id = frame
+        self._msg = msg_type()
+        self._msg.header.frame_id = frame
         self.wire = Wire(serialize_message, copy_message) if _streams_as_cdr() else None
         _STAMPED[id(self.publisher)] = self
+
+    # References to the message when only this publisher has it: ``_msg``, the local name
+    # in ``msg`` and getrefcount's own argument.
+    _ALONE = 3
+
+    @property
+    def msg(self):
+        """The message to fill for the next publish."""
+        msg = self._msg
+        if sys.getrefcount(msg) > self._ALONE:  # still queued in-process, or kept
+            msg = self._msg = copy_message(msg)
+        return msg
+
+    @msg.setter
+    def msg(self, value) -> None:
+        self._msg = value
 
     def publish(self, t_ns: int) -> None:
         msg = self.msg
@@ -148,7 +168,6 @@ class StampedPublisher:
             for queue in self.local:
                 queue.append(msg)
             self.delivery.wake()
-            self.msg = copy_message(msg)
 
 
 # id of an rclpy Publisher -> its StampedPublisher, which holds it: the id is the live one's

@@ -308,3 +308,42 @@ def test_streams_over_dds_as_bytes_read_as_any_subscriber_reads_them(executor, m
     finally:
         maker.destroy_node()
         user.destroy_node()
+
+
+def test_a_delivered_message_nobody_kept_is_refilled_and_a_kept_one_is_not(executor,
+                                                                            monkeypatch):
+    """StampedPublisher.msg: the same object again once its in-process readers are done
+    with it (no copy made); a copy while a reader keeps it, so that what it kept stays as
+    sent."""
+    from ergoskel_common import ros_io
+    copies = []
+    monkeypatch.setattr(ros_io, 'copy_message',
+                        lambda m, copy=ros_io.copy_message: copies.append(type(m)) or copy(m))
+    maker, user = rclpy.create_node('maker'), rclpy.create_node('user')
+    out = StampedPublisher(maker, Vector3Stamped, '/made', 'hip')
+    kept, seen = [], []
+    keep = [False]
+    subscribe(user, Vector3Stamped, '/made',
+              lambda ms: (seen.extend(m.vector.x for m in ms), keep[0] and kept.extend(ms)))
+    for node in (maker, user):
+        executor.add_node(node)
+    LocalDelivery(executor).compose([maker, user])
+
+    def publish_one(x):
+        out.msg.vector.x = x
+        out.publish(int(x))
+        spin_until(executor, lambda: seen and seen[-1] == x)
+    try:
+        for x in (1.0, 2.0):
+            publish_one(x)
+        assert not copies  # delivered, read, let go: refilled in place
+        keep[0] = True
+        for x in (3.0, 4.0, 5.0):
+            publish_one(x)
+        # Before the refills for 4 and 5 (3 and 4 were kept); nested messages copied along.
+        assert copies.count(Vector3Stamped) == 2
+        assert [m.vector.x for m in kept] == [3.0, 4.0, 5.0]
+        assert [stamp_ns(m) for m in kept] == [3, 4, 5]
+    finally:
+        maker.destroy_node()
+        user.destroy_node()

@@ -65,9 +65,15 @@ def _c3d2bag(args) -> int:
     if importlib.util.find_spec('ezc3d') is None:  # else only the reading child would notice
         raise ModuleNotFoundError("No module named 'ezc3d'", name='ezc3d')
     from ergoskel_trials.c3d import convert, load_map
+    from ergoskel_trials.reference_moment import parse_columns as parse_reference_columns
 
     check_new(args.out, 'bag folder')
     maps = load_map(args.marker_map) if args.marker_map else {}
+    if args.reference_columns is not None and args.reference_moment is None:
+        raise ValueError('c3d2bag: '
+                         '--reference-columns names the columns of --reference-moment FILE: '
+                         'give that too')
+    reference_columns = parse_reference_columns(args.reference_columns)
     params = None  # the defaults, loaded only once the C3D is found worth converting
     if args.params:
         from ergoskel_runtime.graph import GraphParams
@@ -76,7 +82,7 @@ def _c3d2bag(args) -> int:
                      plate_columns=args.plate_columns, plate_length_unit=args.plate_unit,
                      plate_feet=args.plate_feet, no_plate=args.no_plate, axes=args.axes,
                      rate_hz=args.rate, params=params, reference_csv=args.reference_moment,
-                     **maps)
+                     reference_columns=reference_columns, **maps)
     print(f'wrote {args.out}: {report["frames"]} marker frames at {report["point_rate_hz"]:g} Hz '
           f'-> {report["samples"]} samples at {report["rate_hz"]:g} Hz, '
           f'{report["messages_written"]} messages')
@@ -427,8 +433,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument('--params', type=_input,
                    help='the graph\'s parameter YAML: its insole calibration makes the '
                         'virtual insole')
-    p.add_argument('--reference-moment', type=_input, metavar='CSV',
-                   help='the lab\'s L5/S1 moment (columns time_s, l5s1_moment_nm) for validate')
+    p.add_argument('--reference-moment', type=_input, metavar='FILE',
+                   help='the lab\'s L5/S1 moment for validate: a CSV with columns time_s, '
+                        'l5s1_moment_nm, or any table with --reference-columns')
+    p.add_argument('--reference-columns', metavar='SPEC',
+                   help='name the reference file\'s columns: time=C,moment=C[,sign=-1]'
+                        '[,unit=N.mm], C a header name or a 0-based number; its time counts '
+                        'from its first row (e.g. "time=0,moment=2" for a Millard et al. '
+                        'l5s1Bu.csv)')
     p.set_defaults(func=_c3d2bag)
 
     p = command('library', 'regenerate the bundled trial library bit for bit',

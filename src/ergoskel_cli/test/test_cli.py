@@ -108,3 +108,19 @@ def test_the_shipped_drive_parameter_file_is_the_declared_defaults(capsys):
     for cls in (DriveParams, MotorParams):  # the drive node reads both from its block
         assert build(cls, {i.name: values[i.name] for i in infos(cls)}) == cls()
     assert set(values) == {i.name for cls in (DriveParams, MotorParams) for i in infos(cls)}
+
+
+def test_reference_columns_need_a_reference_file_and_a_bad_spec_is_named(tmp_path, capsys):
+    pytest.importorskip('ezc3d', reason='C3D import needs ezc3d')
+    c3d = tmp_path / 'trial.c3d'
+    c3d.write_bytes(b'\x02\x50' + bytes(510))  # refused before it is read
+    ref = tmp_path / 'l5s1Bu.csv'
+    ref.write_text('12.40,1,2,3\n12.42,1,2,3\n')
+    assert main(['c3d2bag', str(c3d), str(tmp_path / 'out'),
+                 '--reference-columns', 'time=0,moment=2']) == 2
+    assert '--reference-columns names the columns of --reference-moment' in \
+        capsys.readouterr().err
+    assert main(['c3d2bag', str(c3d), str(tmp_path / 'out'), '--reference-moment', str(ref),
+                 '--reference-columns', 'time=0,moment=2,sign=+2']) == 2
+    assert 'sign is +1 or -1' in capsys.readouterr().err
+    assert not (tmp_path / 'out').exists()

@@ -23,7 +23,6 @@ fault; the bag is written whole or not at all and the inputs only read.
 
 from __future__ import annotations
 
-import io
 import math
 import warnings
 from pathlib import Path
@@ -32,7 +31,7 @@ import numpy as np
 import yaml
 
 from ergoskel_common.outputs import OutputError, check_new
-from ergoskel_common.params import ParamError, infos, read_bytes, read_yaml
+from ergoskel_common.params import ParamError, infos, read_yaml
 from ergoskel_common.refusal import listing, quote
 from ergoskel_estimation import kinematics as K
 from ergoskel_estimation.required_torque import TorqueParams
@@ -43,7 +42,7 @@ from ergoskel_runtime import topics as T
 from ergoskel_runtime.bagio import BagError, new_bag, write_bag
 from . import axes as A
 from . import labels as L
-from . import plate_csv
+from . import plate_csv, reference_moment
 from .c3d_read import C3dReadError, read
 from .synth import START_TIME_NS
 from .virtual_insole import virtual_insole
@@ -446,42 +445,11 @@ def _check_rate(path: Path, rate_hz: float, params) -> None:
                        ) from None
 
 
-REFERENCE_COLUMNS = ('time_s', 'l5s1_moment_nm')
-
-
-def reference_moment(path, t_s: np.ndarray) -> np.ndarray:
-    """A reference L5/S1 moment [N.m] from a CSV, at the times ``t_s``.
-
-    The CSV has a header row with the columns ``time_s`` (from the trial's start)
-    and ``l5s1_moment_nm`` (net moment, both sides, extension positive: the lab's
-    top-down or bottom-up inverse dynamics); other columns are ignored. Linear
-    interpolation; NaN outside the CSV's time span.
-    """
-    path = Path(path)
-    text = read_bytes(path, 'reference moment CSV', C3dError, plate_csv.MAX_CSV_BYTES)
-    try:
-        table = np.genfromtxt(io.BytesIO(text), delimiter=',', names=True, dtype=float)
-    except ValueError as exc:
-        raise C3dError(f'{path}: cannot read the reference moment '
-                       f'({quote(str(exc).partition(chr(10))[0])})') from None
-    names = table.dtype.names or ()
-    missing = [c for c in REFERENCE_COLUMNS if c not in names]
-    if missing:
-        raise C3dError(f'{path}: reference moment CSV lacks the column(s) {", ".join(missing)} '
-                       f'(has: {listing(names)})')
-    t, m = np.atleast_1d(table['time_s']), np.atleast_1d(table['l5s1_moment_nm'])
-    ok = np.isfinite(t) & np.isfinite(m)
-    if np.count_nonzero(ok) < 2 or np.any(np.diff(t[ok]) <= 0):
-        raise C3dError(f'{path}: reference moment needs at least 2 rows with time_s '
-                       'increasing')
-    return np.interp(t_s, t[ok], m[ok], left=np.nan, right=np.nan)
-
-
 def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict | None = None,
             plate: int | None = None, plate_csv_path=None, plate_columns: str | None = None,
             plate_length_unit: str = 'm', plate_feet: str = 'auto', no_plate: bool = False,
             axes: str | None = None, rate_hz: float = DEFAULT_RATE_HZ, params=None,
-            reference_csv=None) -> dict:
+            reference_csv=None, reference_columns: dict | None = None) -> dict:
     """Write the C3D trial ``c3d_path`` as the lift bag ``out_bag``; returns the report.
 
     ``marker_map`` (contract marker -> C3D label) and ``analog_map`` (contract
@@ -491,8 +459,9 @@ def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict 
     ``axes`` ('x,z': the lab's anterior and up) overrides the found axes.
     ``params`` (GraphParams) is the graph the bag is for: its insole and COP
     calibration make the virtual insole, its rate limits check ``rate_hz``.
-    ``reference_csv`` (:func:`reference_moment`) adds the lab's L5/S1 moment as
-    ``/truth/l5s1_moment``, for ``ergoskel validate``.
+    ``reference_csv`` adds the lab's L5/S1 moment as ``/truth/l5s1_moment``, for
+    ``ergoskel validate``: a CSV of ``time_s, l5s1_moment_nm``, or any table with
+    ``reference_columns`` (:func:`.reference_moment.parse_columns`) naming its columns.
     ``out_bag`` must not exist (:func:`ergoskel_common.outputs.check_new`).
     """
     with warnings.catch_warnings():  # NaN statistics of untracked markers: the checks say it
@@ -500,7 +469,7 @@ def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict 
         try:
             return _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path,
                             plate_columns, plate_length_unit, plate_feet, no_plate, axes,
-                            rate_hz, params, reference_csv)
+                            rate_hz, params, reference_csv, reference_columns)
         except (C3dError, OutputError, ParamError):
             raise
         except ValueError as exc:  # numpy on a shape no check foresaw: still, name the file
@@ -509,7 +478,7 @@ def convert(c3d_path, out_bag, marker_map: dict | None = None, analog_map: dict 
 
 def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, plate_columns,
              plate_length_unit, plate_feet, no_plate, axes, rate_hz, params,
-             reference_csv) -> dict:
+             reference_csv, reference_columns) -> dict:
     path, out = Path(c3d_path), Path(out_bag)
     marker_map = _merged(str(path), 'marker map', marker_map, DEFAULT_MARKER_MAP, T.MARKERS)
     analog_map = _merged(str(path), 'analog map', analog_map, DEFAULT_ANALOG_MAP,
@@ -714,7 +683,11 @@ def _convert(c3d_path, out_bag, marker_map, analog_map, plate, plate_csv_path, p
     streams.append((T.INSOLE_VOLTAGE, {**volts, **xs}))
     streams.append((T.JOINT_STATES, joints))
     if reference_csv is not None:
-        streams.append((T.TRUTH_L5S1, {'l5s1_moment_nm': reference_moment(reference_csv, t),
+        try:
+            moment = reference_moment.read(reference_csv, t, reference_columns)
+        except reference_moment.ReferenceMomentError as exc:
+            raise C3dError(str(exc)) from None
+        streams.append((T.TRUTH_L5S1, {'l5s1_moment_nm': moment,
                                        'hand_load_n': np.full(t.size, np.nan)}))
 
     absent = [m for m in T.MARKERS if m not in markers]

@@ -64,8 +64,10 @@ def parse_columns(text: str | None) -> dict:
     return out
 
 
-def _rows(path: Path) -> tuple[list[str] | None, np.ndarray]:
-    text = read_bytes(path, 'plate CSV', PlateCsvError, MAX_CSV_BYTES).decode(
+def rows(path: Path, what: str = 'plate CSV') -> tuple[list[str] | None, np.ndarray]:
+    """(header cells or None, the numbers as rows) of a table file; ``what`` names it in
+    errors."""
+    text = read_bytes(path, what, PlateCsvError, MAX_CSV_BYTES).decode(
         'utf-8', errors='replace').splitlines()
     lines = [ln for ln in text if ln.strip()]
     if len(lines) < 2:
@@ -94,7 +96,7 @@ def read(path, columns: dict | None = None, plate: int | None = None,
     path = Path(path)
     if length_unit not in _LENGTH_M:
         raise PlateCsvError(f'{path}: COP unit {quote(length_unit)}; give m or mm')
-    header, data = _rows(path)
+    header, data = rows(path)
     columns = dict(columns or {})
     index = {}
     if header is not None:

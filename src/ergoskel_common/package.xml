@@ -20,6 +20,8 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>std_srvs</test_depend>
+  <!-- test_wire.py checks wire against rosbags' serializer (no rclpy needed) -->
+  <test_depend>python3-rosbags-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

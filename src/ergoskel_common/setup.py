@@ -12,7 +12,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
     ],
     install_requires=['setuptools', 'numpy', 'PyYAML'],
-    extras_require={'test': ['pytest']},
+    extras_require={'test': ['pytest', 'rosbags']},
     zip_safe=True,
     maintainer='ergoskel developers',
     maintainer_email='dev@ergoskel.org',

@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from ergoskel_common.outputs import atomic_dir
+from ergoskel_common.refusal import listing
 from ergoskel_estimation import hd, kinematics
 from ergoskel_sensing import cop, insole
 
@@ -53,9 +54,12 @@ from .agreement import Agreement, agreement
 HD_MIN_TORSO_FLEXION_RAD = math.radians(5.0)
 _HOLD_PERIODS = 2.0  # a held value older than this many of its topic's periods is missing
 
-TRUTH_TOPICS = (T.MARKER_TOPICS['RHEE'], T.MARKER_TOPICS['RFIN'], T.MARKER_TOPICS['RASI'],
-                T.MARKER_TOPICS['RPSI'], T.FORCEPLATE_WRENCH, T.FORCEPLATE_COP)
-VALIDATE_TOPICS = (T.INSOLE_VOLTAGE, T.JOINT_STATES, *TRUTH_TOPICS)
+# The truth each quantity is compared with: a bag lacking some compares the others.
+TRUTH_OF = {'force': (T.FORCEPLATE_WRENCH,),
+            'cop': (T.FORCEPLATE_WRENCH, T.FORCEPLATE_COP, T.MARKER_TOPICS['RHEE']),
+            'hd': (T.MARKER_TOPICS['RFIN'], T.MARKER_TOPICS['RASI'], T.MARKER_TOPICS['RPSI'])}
+TRUTH_TOPICS = tuple({t.name: t for topics in TRUTH_OF.values() for t in topics}.values())
+VALIDATE_TOPICS = (T.INSOLE_VOLTAGE, T.JOINT_STATES)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -92,9 +96,11 @@ def _held(cols: dict, ticks_ns: np.ndarray, signals: Sequence[str]) -> np.ndarra
     return np.stack([np.where(fresh, cols[s][j], np.nan) for s in signals], -1)
 
 
-def _trial(bag: Path, params: GraphParams) -> tuple[np.ndarray, dict]:
-    """Time [s] on the insole clock and {quantity: (estimate, truth, saturated)}, SI units."""
-    cols = read_topics(bag, VALIDATE_TOPICS)
+def _trial(bag: Path, params: GraphParams) -> tuple[np.ndarray, dict, dict]:
+    """Time [s] on the insole clock, {quantity: (estimate, truth, saturated)} in SI units for
+    each quantity whose truth the bag carries, and {quantity: the truth topics it lacks}
+    for the others (a lab trial without a hand marker still has its force and COP)."""
+    cols = read_topics(bag, VALIDATE_TOPICS, optional=TRUTH_TOPICS)
     volts = in_stamp_order(cols[T.INSOLE_VOLTAGE.name])
     ticks = volts['stamp_ns']
     voltage = np.stack([volts[f'voltage{i}'] for i in range(T.SENSOR_COUNT)], -1)
@@ -104,27 +110,37 @@ def _trial(bag: Path, params: GraphParams) -> tuple[np.ndarray, dict]:
         cop_est = cop.cop_x(forces, params.cop)
         torso = _held(cols[T.JOINT_STATES.name], ticks, ('torso_flexion_rad',))[:, 0]
         hd_est = hd.hd_m(total, cop_est, torso, params.hd)
+    absent = {q: [t.name for t in topics if t.name not in cols]
+              for q, topics in TRUTH_OF.items()}
+    absent = {q: names for q, names in absent.items() if names}
 
     def marker(name):
         return _held(cols[T.MARKER_TOPICS[name].name], ticks, ('x', 'y', 'z'))
 
-    fz = _held(cols[T.FORCEPLATE_WRENCH.name], ticks, ('fz',))[:, 0]
-    plate_y = _held(cols[T.FORCEPLATE_COP.name], ticks, ('y',))[:, 0]
-    # The plate's COP is undefined on an unloaded plate; the insole's threshold applies.
-    cop_true = np.where(fz >= params.cop.min_force_n, plate_y - marker('RHEE')[:, 1], np.nan)
-    hd_true = kinematics.hd_m(marker('RFIN'), kinematics.pelvis(marker('RASI'), marker('RPSI')))
-    # HD is only of use while the lifter bends; upright, the hands hang by the thighs.
-    flexed = np.nan_to_num(torso, nan=0.0) > HD_MIN_TORSO_FLEXION_RAD
     sat_any = np.any(sat, axis=-1)
-    pairs = {'force': (total, fz, sat_any), 'cop': (cop_est, cop_true, sat_any),
-             'hd': (np.where(flexed, hd_est, np.nan), np.where(flexed, hd_true, np.nan),
-                    sat_any)}
+    pairs = {}
+    if 'force' not in absent:  # the COP's truth needs the plate's force too
+        fz = _held(cols[T.FORCEPLATE_WRENCH.name], ticks, ('fz',))[:, 0]
+        pairs['force'] = (total, fz, sat_any)
+    if 'cop' not in absent:
+        plate_y = _held(cols[T.FORCEPLATE_COP.name], ticks, ('y',))[:, 0]
+        # The plate's COP is undefined on an unloaded plate; the insole's threshold applies.
+        cop_true = np.where(fz >= params.cop.min_force_n, plate_y - marker('RHEE')[:, 1],
+                            np.nan)
+        pairs['cop'] = (cop_est, cop_true, sat_any)
+    if 'hd' not in absent:
+        hd_true = kinematics.hd_m(marker('RFIN'),
+                                  kinematics.pelvis(marker('RASI'), marker('RPSI')))
+        # HD is only of use while the lifter bends; upright, the hands hang by the thighs.
+        flexed = np.nan_to_num(torso, nan=0.0) > HD_MIN_TORSO_FLEXION_RAD
+        pairs['hd'] = (np.where(flexed, hd_est, np.nan), np.where(flexed, hd_true, np.nan),
+                       sat_any)
     for q, (e, t, _) in pairs.items():
         if not np.any(np.isfinite(e) & np.isfinite(t)):
             where = ' with the torso flexed beyond 5°' if q == 'hd' else ''
             raise BagError(f'{bag}: no {q} samples{where} where both the insole estimate and '
                            'the ground truth are defined at the insole stamps')
-    return (ticks - ticks[0]) * 1e-9, pairs
+    return (ticks - ticks[0]) * 1e-9, pairs, absent
 
 
 def compare_trial(bag, params: GraphParams | None = None
@@ -181,8 +197,8 @@ def _reading(q: Quantity, a: Agreement) -> str:
             f'samples; {100.0 * a.saturated_share:.2f} % of them had a sensor saturated.')
 
 
-def _report(bags: list[Path], sizes: list[int], pooled: dict, per_bag: dict,
-            figs: dict) -> str:
+def _report(bags: list[Path], sizes: list[int], compared, pooled: dict, per_bag: dict,
+            figs: dict, absent) -> str:
     lines = [
         '# Insole against ground truth (cf. seed §4.1, Figures 19-26)', '',
         f'{len(bags)} bag(s): ' + ', '.join(f'`{b.name}` ({k} insole samples)'
@@ -199,7 +215,12 @@ def _report(bags: list[Path], sizes: list[int], pooled: dict, per_bag: dict,
         '* saturated: share of the compared samples where any insole sensor was saturated '
         '(its force is then held at the rating, a floor rather than a reading);',
         '* HD is compared only where the device torso flexion exceeds 5° (the lift).', '']
-    for q in QUANTITIES:
+    if absent:
+        lines += ['Not compared, for lack of its truth in the bag:', '']
+        lines += [f'* `{b.name}`: {q} (no {", ".join(f"`{n}`" for n in names)})'
+                  for b, q, names in absent]
+        lines.append('')
+    for q in compared:
         lines += [f'## {q.name}: {q.title}, {q.unit}', '',
                   f'{q.estimate} against {q.truth}.', '',
                   '| ' + ' | '.join(_HEADER) + ' |', '|' + ' --- |' * len(_HEADER)]
@@ -219,13 +240,14 @@ def _samples(ax, x, y, saturated) -> None:
                 label='a sensor saturated', rasterized=True)
 
 
-def _figures(out_dir: Path, first: tuple[str, np.ndarray, dict], pooled_pairs: dict,
+def _figures(out_dir: Path, compared, firsts: dict, pooled_pairs: dict,
              pooled: dict) -> dict[str, list[tuple[str, Path]]]:
-    """Per quantity: time series (first bag), Bland-Altman and scatter (all bags)."""
+    """Per quantity: time series (the first bag that has it), Bland-Altman and scatter (all
+    the bags that have it)."""
     plt = pyplot()
-    name, t_s, pairs = first
     out = {}
-    for q in QUANTITIES:
+    for q in compared:
+        name, t_s, pairs = firsts[q.name]
         paths = []
         e, tr, sat = pairs[q.name]
         fig, ax = plt.subplots(figsize=(9, 3.5), constrained_layout=True)
@@ -279,13 +301,7 @@ def _figures(out_dir: Path, first: tuple[str, np.ndarray, dict], pooled_pairs: d
 def _moment_section(out_dir: Path, bags: list[Path], params: GraphParams) -> str:
     """The L5/S1 moment of both models against the bags' reference moment, where they
     carry one (``/truth/l5s1_moment``, :mod:`ergoskel_lab.moment`)."""
-    with_ref = []
-    for b in bags:
-        try:
-            read_topics(b, (T.TRUTH_L5S1,))
-        except BagError:
-            continue
-        with_ref.append(b)
+    with_ref = [b for b in bags if _has_reference(b)]
     if not with_ref:
         return ''
     rows, series = moment.compare(with_ref, moment.models(params))
@@ -314,7 +330,9 @@ def validate(bags: Sequence[str | Path], out_dir: str | Path,
     """Compare insole and ground truth on ``bags``; write report.md and PNGs into ``out_dir``.
 
     Returns the pooled agreements (force, cop, hd, in the report's units:
-    N, mm, mm); the per-bag ones are in the report. ``out_dir`` is written
+    N, mm, mm) of those compared: a bag lacking a quantity's truth (a lab trial
+    without a hand marker has no HD truth) is left out of that one, and the
+    report says so; the per-bag ones are in the report. ``out_dir`` is written
     whole or not at all: on any error (a :class:`BagError` naming the bag)
     it is left as it was.
     """
@@ -323,24 +341,37 @@ def validate(bags: Sequence[str | Path], out_dir: str | Path,
     if not bags:
         raise ValueError('validate: no bags given')
     with atomic_dir(Path(out_dir)) as tmp:
-        trials = [(b, *_trial(b, params)) for b in bags]
-        per_bag, pooled, pooled_pairs = {}, {}, {}
-        for q in QUANTITIES:
+        trials = [(b, *_trial(b, params)) for b in bags]  # (bag, t_s, pairs, absent)
+        for b, _, pairs, absent in trials:
+            if not pairs and not _has_reference(b):
+                raise BagError(f'{b}: nothing to compare: it lacks '
+                               f'{listing(sorted({n for ns in absent.values() for n in ns}))}'
+                               f' and {T.TRUTH_L5S1.name}')
+        compared = [q for q in QUANTITIES if any(q.name in p for _, _, p, _ in trials)]
+        per_bag, pooled, pooled_pairs, firsts = {}, {}, {}, {}
+        for q in compared:
+            have = [(b, t, p) for b, t, p, _ in trials if q.name in p]
             per_bag[q.name] = []
-            for b, _, pairs in trials:
-                e, t, s = pairs[q.name]
+            for b, _, pairs in have:
+                e, t, sat = pairs[q.name]
                 try:
                     per_bag[q.name].append((b, agreement(q.scale * e, q.scale * t, q.name,
-                                                         q.unit, s)))
+                                                         q.unit, sat)))
                 except ValueError as exc:
                     raise BagError(f'{b}: {exc}') from exc
-            pooled_pairs[q.name] = tuple(np.concatenate([p[q.name][k] for _, _, p in trials])
+            pooled_pairs[q.name] = tuple(np.concatenate([p[q.name][k] for _, _, p in have])
                                          for k in range(3))
-            e, t, s = pooled_pairs[q.name]
-            pooled[q.name] = agreement(q.scale * e, q.scale * t, q.name, q.unit, s)
-        b0, t0, p0 = trials[0]
-        figs = _figures(tmp, (b0.name, t0, p0), pooled_pairs, pooled)
-        text = _report(bags, [t.size for _, t, _ in trials], pooled, per_bag, figs)
+            e, t, sat = pooled_pairs[q.name]
+            pooled[q.name] = agreement(q.scale * e, q.scale * t, q.name, q.unit, sat)
+            firsts[q.name] = (have[0][0].name, have[0][1], have[0][2])
+        figs = _figures(tmp, compared, firsts, pooled_pairs, pooled)
+        absent = [(b, q, names) for b, _, _, ab in trials for q, names in ab.items()]
+        text = _report(bags, [t.size for _, t, _, _ in trials], compared, pooled, per_bag, figs,
+                       absent)
         text += _moment_section(tmp, bags, params)
         (tmp / 'report.md').write_text(text + '\n', encoding='utf-8')
-    return [pooled[q.name] for q in QUANTITIES]
+    return [pooled[q.name] for q in compared]
+
+
+def _has_reference(bag: Path) -> bool:
+    return bool(read_topics(bag, (), optional=(T.TRUTH_L5S1,)))

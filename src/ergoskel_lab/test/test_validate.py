@@ -10,8 +10,8 @@ from ergoskel_runtime import topics as T
 from ergoskel_runtime.bagio import BagError, read_topics, write_bag
 from ergoskel_runtime.graph import GraphParams
 from ergoskel_trials.synth import LiftSpec, simulate, write_trial
-from ergoskel_lab.validate import (VALIDATE_TOPICS, agreement, cells, compare_trial,
-                                      validate)
+from ergoskel_lab.validate import (TRUTH_TOPICS, VALIDATE_TOPICS, agreement, cells,
+                                      compare_trial, validate)
 
 WOBBLE = np.array([0.1, -0.1, 0.1, -0.1, 0.0])  # sums to 0, sum of squares 0.04
 TRUTH = np.array([1.0, 2.0, 3.0, 4.0, 5.0])
@@ -183,10 +183,10 @@ def test_markers_at_a_lower_rate_are_held(heavy_bag, heavy_pairs, tmp_path):
 
 def _rewrite(src, dst, drop=(), mask=None, edit=None):
     """``src`` rewritten with topics dropped, published on a subset of stamps, or edited."""
-    cols = read_topics(src, VALIDATE_TOPICS)
+    cols = read_topics(src, (*VALIDATE_TOPICS, *TRUTH_TOPICS))
     stamps = cols[T.INSOLE_VOLTAGE.name]['stamp_ns']
     streams = []
-    for topic in VALIDATE_TOPICS:
+    for topic in (*VALIDATE_TOPICS, *TRUTH_TOPICS):
         if topic.name in drop:
             continue
         sig = {k: v.copy() for k, v in cols[topic.name].items() if k != 'stamp_ns'}
@@ -241,13 +241,37 @@ def test_every_linked_figure_exists(validated):
     assert sorted(p.name for p in out.iterdir()) == sorted([*links, 'report.md'])
 
 
-@pytest.mark.parametrize('drop', [T.MARKER_TOPICS['RHEE'].name, T.FORCEPLATE_COP.name])
-def test_missing_truth_topic_writes_nothing(stoop_bag, heavy_bag, tmp_path, drop):
-    bag = _rewrite(heavy_bag, tmp_path / 'no_truth', drop=(drop,))
+@pytest.mark.parametrize('drop, lost', [
+    ((T.MARKER_TOPICS['RFIN'].name,), ('hd',)),  # a lab trial without a hand marker
+    ((T.MARKER_TOPICS['RHEE'].name,), ('cop',)),
+    ((T.FORCEPLATE_COP.name,), ('cop',)),
+    ((T.FORCEPLATE_WRENCH.name,), ('force', 'cop')),
+])
+def test_a_bag_without_a_quantitys_truth_is_compared_on_the_rest(stoop_bag, heavy_bag,
+                                                                 tmp_path, drop, lost):
+    bag = _rewrite(heavy_bag, tmp_path / 'no_truth', drop=drop)
     out = tmp_path / 'out'
-    with pytest.raises(BagError) as err:
+    alone = validate([bag], tmp_path / 'alone')
+    assert [a.name for a in alone] == [q for q in ('force', 'cop', 'hd') if q not in lost]
+    both = validate([stoop_bag, bag], out)
+    assert [a.name for a in both] == ['force', 'cop', 'hd']  # the stoop has them all
+    text = (out / 'report.md').read_text(encoding='utf-8')
+    for q in lost:
+        assert f'* `no_truth`: {q} (no `{drop[0]}`' in text
+        section = text.split(f'## {q}:')[1].split('\n## ')[0]
+        assert '| no_truth |' not in section and f'| {stoop_bag.name} |' in section
+    kept = [q for q in ('force', 'cop', 'hd') if q not in lost]
+    for q in kept:
+        assert '| no_truth |' in text.split(f'## {q}:')[1].split('\n## ')[0]
+    assert '## moment' in text  # the L5/S1 moment needs none of the markers
+
+
+def test_a_bag_with_no_truth_at_all_writes_nothing(stoop_bag, heavy_bag, tmp_path):
+    bag = _rewrite(heavy_bag, tmp_path / 'no_truth', drop=[t.name for t in TRUTH_TOPICS])
+    out = tmp_path / 'out'
+    with pytest.raises(BagError, match='nothing to compare') as err:
         validate([stoop_bag, bag], out)
-    assert str(bag) in str(err.value) and drop in str(err.value)
+    assert str(bag) in str(err.value)
     assert not out.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ['no_truth']  # no partial folder
 

@@ -121,18 +121,21 @@ def _decode(topic: Topic, rows: np.ndarray | None, raws: list | None) -> dict:
                             else raws, paths)
 
 
-def read_topics(path: str | Path, topics: Sequence[Topic], progress: Progress | None = None
-                ) -> dict[str, dict[str, np.ndarray]]:
+def read_topics(path: str | Path, topics: Sequence[Topic], progress: Progress | None = None,
+                optional: Sequence[Topic] = ()) -> dict[str, dict[str, np.ndarray]]:
     """Signals of ``topics`` from a bag: ``{topic: {'stamp_ns': ..., signal: ...}}``.
 
     Messages come in log-time order, as rosbags yields them. Raises
     :class:`BagError` for a missing, damaged or incomplete bag, a missing
     topic, a topic of the wrong type, an empty topic, or messages that do not
-    decode or do not carry the fields of this contract.
+    decode or do not carry the fields of this contract. A topic of ``optional``
+    that the bag lacks, or has no message of, is left out of the result; one it
+    has is checked as the others are.
     """
     bag = _bag_dir(Path(path))
     meta = _metadata(bag)
-    want = {t.name: t for t in topics}
+    want = {t.name: t for t in (*topics, *optional)}
+    required = {t.name for t in topics}
     found: dict[str, list] = {}
     counted: dict[str, int] = {}
     notices = []  # said once the bag is read: a refused bag gets its one error line only
@@ -173,13 +176,15 @@ def read_topics(path: str | Path, topics: Sequence[Topic], progress: Progress | 
     if sum(counted.values()) != meta['total']:
         raise BagError(f'{meta_path}: {meta["total"]} messages in metadata.yaml, '
                        f'{sum(counted.values())} in the bag')
-    missing = sorted(set(want) - set(counted))
+    missing = sorted(required - set(counted))
     if missing:
         raise BagError(f'{bag}: missing topic(s) {listing(missing)} '
                        f'(it has {listing(sorted(counted)) if counted else "no topics"})')
     out = {}
     for name, topic in want.items():
         if name not in found:
+            if name not in required:
+                continue
             raise BagError(f'{bag}: topic {name} has no messages')
         parts = found[name]
         try:

@@ -50,22 +50,22 @@ def parse_columns(text: str | None) -> dict | None:
         role, sep, value = (s.strip() for s in part.partition('='))
         role = role.lower()
         if not sep or role not in ROLES or not value:
-            raise ReferenceMomentError(f'--reference-columns {quote(text)}: give role=value pairs, '
-                                 f'roles {", ".join(ROLES)}, e.g. {EXAMPLE}')
+            raise ReferenceMomentError(f'--reference-columns {quote(text)}: give role=value '
+                                       f'pairs, roles {", ".join(ROLES)}, e.g. {EXAMPLE}')
         if role in given:
             raise ReferenceMomentError(f'--reference-columns {quote(text)}: {role} is named twice')
         given[role] = value
     missing = [r for r in ('time', 'moment') if r not in given]
     if missing:
         raise ReferenceMomentError(f'--reference-columns {quote(text)}: name the '
-                             f'{" and ".join(missing)} column, e.g. {EXAMPLE}')
+                                   f'{" and ".join(missing)} column, e.g. {EXAMPLE}')
     if given.get('sign', '+1') not in ('1', '+1', '-1'):
         raise ReferenceMomentError(f'--reference-columns {quote(text)}: sign is +1 or -1 '
-                             '(-1: the file has flexion positive)')
+                                   '(-1: the file has flexion positive)')
     unit = given.get('unit', 'N.m').lower()
     if unit not in UNITS_NM:
-        raise ReferenceMomentError(f'--reference-columns {quote(text)}: unit {quote(given["unit"])}; '
-                             'give N.m or N.mm')
+        raise ReferenceMomentError(f'--reference-columns {quote(text)}: unit '
+                                   f'{quote(given["unit"])}; give N.m or N.mm')
     col = {r: int(given[r]) if given[r].isdigit() and len(given[r]) < 7 else given[r]
            for r in ('time', 'moment')}
     return {**col, 'sign': -1.0 if given.get('sign') == '-1' else 1.0,
@@ -97,14 +97,14 @@ def read(path, t_s: np.ndarray, columns: dict | None = None) -> np.ndarray:
             if isinstance(col, str):
                 if names is None:
                     raise ReferenceMomentError(f'{path}: no header row, so columns are numbers, '
-                                         f'not names ({role}={quote(col)})')
+                                               f'not names ({role}={quote(col)})')
                 if col.lower() not in names:
                     raise ReferenceMomentError(f'{path}: no column {quote(col)} (it has '
-                                         f'{listing(header)})')
+                                               f'{listing(header)})')
                 col = names.index(col.lower())
             if not 0 <= col < data.shape[1]:
                 raise ReferenceMomentError(f'{path}: {role}={col} is past its {data.shape[1]} '
-                                     'columns (numbers count from 0)')
+                                           'columns (numbers count from 0)')
             index[role] = col
         if index['time'] == index['moment']:
             raise ReferenceMomentError(f'{path}: time and moment are both column {index["time"]}')
@@ -113,5 +113,5 @@ def read(path, t_s: np.ndarray, columns: dict | None = None) -> np.ndarray:
     ok = np.isfinite(t) & np.isfinite(m)
     if np.count_nonzero(ok) < 2 or np.any(np.diff(t[ok]) <= 0):
         raise ReferenceMomentError(f'{path}: reference moment needs at least 2 rows with its time '
-                             'rising')
+                                   'rising')
     return np.interp(t_s, t[ok], m[ok], left=np.nan, right=np.nan)

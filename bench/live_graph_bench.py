@@ -15,9 +15,9 @@ Measures, side by side in this one run, for each layout of the launch file
   process on ``make_executor``'s executor, ``ERGOSKEL_EXECUTOR`` set to each in turn);
 * ``graph, composed, events, dds``: the eight nodes in one process on EventsExecutor
   without ``LocalDelivery``, every stream over DDS: what in-process delivery is for;
-* ``graph, LAYOUT, events, rosidl``: the graph with its streams taken and published as
-  rclpy's message objects (``ERGOSKEL_STREAMS=rosidl``) instead of CDR bytes through
-  ``ergoskel_common.wire``: what reading and writing the bytes directly saves;
+* ``graph, LAYOUT, events, rosidl``: the graph with its streams taken as rclpy's
+  message objects (``ERGOSKEL_STREAMS=rosidl``) instead of CDR bytes read by
+  ``ergoskel_common.wire``: what reading the bytes directly saves;
 * with ``--secure``, each ``graph`` configuration again under SROS2 (``..., secure``):
   a keystore from ``ergoskel security init``, strategy Enforce, each process in its
   enclave, the source as ``/ergoskel/player`` and the sink as ``/ergoskel/observer``
@@ -423,16 +423,23 @@ def message_role(args) -> dict:
     node = rclpy.create_node('bench_message')
     count = int(args.seconds * 1000)
     if side == 'message-pub':
-        out = StampedPublisher(node, msg_type, '/bench/message', msgs[0].header.frame_id)
-        if how == 'rosidl':
-            out.wire = None  # rclpy's own conversion, as ERGOSKEL_STREAMS=rosidl does
+        from rclpy.serialization import serialize_message
 
+        from ergoskel_common.ros_io import copy_message
+        from ergoskel_common.wire import Wire
+        out = StampedPublisher(node, msg_type, '/bench/message', msgs[0].header.frame_id)
+        # 'bytes': wire's bytes, which ros_io's publishers do not send (docs/ros2.md)
+        wire = Wire(serialize_message, copy_message) if how == 'bytes' else None
         call = [0.0]  # this thread's CPU inside publish: the conversion and DDS's write
 
         def publish(k, t):
-            out.msg = msgs[k % len(msgs)]
+            msg = out.msg = msgs[k % len(msgs)]
             t0 = time.thread_time()
-            out.publish(t)
+            if wire is None:
+                out.publish(t)
+            else:
+                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t, 1_000_000_000)
+                out.publisher.publish(wire.encode(msg))
             call[0] += time.thread_time() - t0
         source = Source(node, publish, count,
                         lambda: out.publisher.get_subscription_count() >= 1)

@@ -20,12 +20,16 @@ serves other streams of the process too (``Stream.sharing``) hands each message 
 them after its own callback. Publishers refill one
 message per topic (:class:`StampedPublisher`), publish it only to DDS
 subscribers that are there, and hand it straight to the streams of nodes
-composed into the same process. Over DDS a stream travels as CDR bytes: subscriptions are
-rclpy's serialized ones (``raw=True``) and publishers publish bytes, both read and
-written by ``wire`` in one ``struct`` call, where rclpy's conversion between its message
-objects and C costs 12-30 us a message (``ERGOSKEL_STREAMS=rosidl`` turns this off, for
-the bench). Topic types stay common_interfaces': ``ros2 topic echo``, ``ros2 bag`` and
-Foxglove read every topic as before. Both are found from a node's public lists of
+composed into the same process. A stream from DDS is taken as its CDR bytes (rclpy's
+serialized subscription, ``raw=True``) and read by ``wire`` in one ``struct`` call, where
+rclpy would build a Python message field by field (``ERGOSKEL_STREAMS=rosidl`` takes
+rclpy's messages instead, for the bench). Publishers publish rclpy's messages: bytes
+(``Publisher.publish(bytes)``, which rmw_cyclonedds sends with ``dds_forwardcdr``) cost
+no less per publish here and, published from the split graph's estimation, gave the
+loop 70-130 watchdog ticks in every 10 s run and a p99 of 37-103 ms, against none and
+4-7 ms with messages (bench/live_graph_bench.py, 25 Dec 2026; not yet understood).
+Topic types stay common_interfaces': ``ros2 topic echo``, ``ros2 bag`` and Foxglove
+read every topic as before. Both are found from a node's public lists of
 subscriptions and publishers (:func:`streams_of`, :func:`stamped_publishers_of`):
 composing needs rclpy's public API only, and sets nothing on rclpy's objects.
 """
@@ -50,7 +54,7 @@ from std_msgs.msg import Header
 
 from .wire import Wire
 
-# 'cdr' (the default): streams are taken and published as CDR bytes through ``wire``;
+# 'cdr' (the default): streams from DDS are taken as CDR bytes and read by ``wire``;
 # 'rosidl': as rclpy's message objects, for the bench to measure what ``wire`` saves.
 STREAMS_ENV = 'ERGOSKEL_STREAMS'
 
@@ -138,7 +142,6 @@ class StampedPublisher:
         self.delivery = None  # the LocalDelivery that empties ``local``
         self._msg = msg_type()
         self._msg.header.frame_id = frame
-        self.wire = Wire(serialize_message, copy_message) if _streams_as_cdr() else None
         _STAMPED[id(self.publisher)] = self
 
     # References to the message when only this publisher has it: ``_msg``, the local name
@@ -162,8 +165,7 @@ class StampedPublisher:
         stamp = msg.header.stamp
         stamp.sec, stamp.nanosec = divmod(t_ns, 1_000_000_000)
         if self.publisher.get_subscription_count():
-            raw = self.wire.encode(msg) if self.wire is not None else None
-            self.publisher.publish(msg if raw is None else raw)
+            self.publisher.publish(msg)
         if self.local:
             for queue in self.local:
                 queue.append(msg)

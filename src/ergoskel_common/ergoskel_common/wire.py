@@ -1,9 +1,11 @@
 """A stream's message to and from its CDR bytes in one ``struct`` call, for the 1 kHz path.
 
-rclpy turns every message it takes into a Python object and every one it publishes
-back into C, field by field through rosidl's checked setters: 20-45 us a message on
-these cores (``bench/live_graph_bench.py --only message``), as much as a node's own
-work for the sample. But a stream keeps one shape from sample to sample: its frame,
+rclpy turns every message it takes into a Python object, field by field through
+rosidl's checked setters: 12-30 us a message in a loop on these cores, as much as a
+node's own work for the sample; ``ergoskel_common.ros_io`` takes streams as bytes and
+reads them here instead. (:meth:`Wire.encode` gives the bytes to publish too; the
+nodes do not publish them, for the reason docs/ros2.md gives, and the bench's
+``--only message`` measures both ways.) But a stream keeps one shape from sample to sample: its frame,
 its joint names, its cloud's fields and size stay; only the stamp and the numbers
 change. So the bytes are a fixed template with the numbers at fixed offsets.
 

@@ -273,12 +273,12 @@ def test_a_failing_callback_in_delivery_stops_the_spin(executor):
 
 
 @pytest.mark.parametrize('streams', ['cdr', 'rosidl'])
-def test_streams_over_dds_as_bytes_read_as_any_subscriber_reads_them(executor, monkeypatch,
+def test_streams_taken_as_bytes_read_as_any_subscriber_reads_them(executor, monkeypatch,
                                                                      streams):
-    """A stream published as CDR bytes (Publisher.publish of bytes) reaches a plain typed
-    subscriber, as ``ros2 topic echo`` is, equal to what was filled; a stream subscribed raw
-    (create_subscription(raw=True)) reads a typed publisher's messages, and a message of
-    another frame, through rclpy's deserializer. With ERGOSKEL_STREAMS=rosidl, the same."""
+    """A stream subscribed raw (create_subscription(raw=True)) and read by wire gets what a
+    plain typed subscriber, as ``ros2 topic echo`` is, gets: each message as filled, and a
+    message of another frame and names through rclpy's deserializer. With
+    ERGOSKEL_STREAMS=rosidl, the same from rclpy's messages."""
     from sensor_msgs.msg import JointState
 
     from ergoskel_common.ros_io import joint_state

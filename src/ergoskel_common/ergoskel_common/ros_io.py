@@ -144,15 +144,11 @@ class StampedPublisher:
         self._msg.header.frame_id = frame
         _STAMPED[id(self.publisher)] = self
 
-    # References to the message when only this publisher has it: ``_msg``, the local name
-    # in ``msg`` and getrefcount's own argument.
-    _ALONE = 3
-
     @property
     def msg(self):
         """The message to fill for the next publish."""
         msg = self._msg
-        if sys.getrefcount(msg) > self._ALONE:  # still queued in-process, or kept
+        if _ALONE is None or sys.getrefcount(msg) > _ALONE:  # still queued, or kept
             msg = self._msg = copy_message(msg)
         return msg
 
@@ -171,6 +167,28 @@ class StampedPublisher:
                 queue.append(msg)
             self.delivery.wake()
 
+
+def _count_alone() -> int | None:
+    """What ``sys.getrefcount`` says, in :attr:`StampedPublisher.msg`'s shape of code, of
+    an object only its holder has (3 on CPython 3.11 and 3.12: the attribute, the local
+    name, the call's argument); None where one more holder does not raise it (a Python
+    that lends references), and every refill then copies."""
+    class Holder:
+        pass
+
+    def count(holder) -> int:
+        msg = holder.value
+        return sys.getrefcount(msg)
+    holder = Holder()
+    holder.value = Holder()
+    alone = count(holder)
+    kept = [holder.value]
+    more = count(holder)
+    del kept
+    return alone if more == alone + 1 else None
+
+
+_ALONE = _count_alone()
 
 # id of an rclpy Publisher -> its StampedPublisher, which holds it: the id is the live one's
 _STAMPED: weakref.WeakValueDictionary = weakref.WeakValueDictionary()

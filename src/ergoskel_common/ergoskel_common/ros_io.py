@@ -79,8 +79,8 @@ class Stream:
         self.msg_type, self.topic, self.on_messages, self.qos = msg_type, topic, on_messages, qos
         self.delivery = None  # the LocalDelivery of the node's process, once composed
         self.sharing: list[Stream] = []  # streams of composed nodes this one takes DDS for
-        self.wire = Wire(serialize_message, copy_message)
         raw = _streams_as_cdr()
+        self.wire = Wire(serialize_message, copy_message) if raw else None
         self.subscription = node.create_subscription(
             msg_type, topic, self.on_raw if raw else self.on_message, qos, raw=raw)
 

@@ -133,7 +133,7 @@ class Layout:
         fmt, pos = '<', 0
         self.ops = []      # (kind, constant bytes or leaf index), in byte order
         self.chunks = []   # (offset, constant bytes): what a message of this shape must have
-        self.slots = []    # (kind, leaf index, first unpacked item, items, setter)
+        self.slots = []    # (kind, first unpacked item, items, setter) of each number
         at = 0
         for off, size, k, code in placed:
             if off < pos:
@@ -147,7 +147,7 @@ class Layout:
             kind = leaves[k][1]
             self.ops.append((kind, k))
             n = len(values[k]) if kind == _FLOATS else 1
-            self.slots.append((kind, k, at, n, _setter(leaves[k][0], values[k])))
+            self.slots.append((kind, at, n, _setter(leaves[k][0], values[k])))
             at += n
             pos = off + size
         if pos < len(self.template):
@@ -230,7 +230,7 @@ class Layout:
         its numbers set."""
         values = self.struct.unpack_from(raw)
         msg = copier(self.prototype)
-        for kind, _, at, n, set_value in self.slots:
+        for kind, at, n, set_value in self.slots:
             set_value(msg, values[at:at + n] if kind == _FLOATS else values[at])
         return msg
 
@@ -346,4 +346,4 @@ class Wire:
         (a middleware's CDR that the serializer here would write otherwise is not kept)."""
         layout = self.layout_of(msg)
         if layout is not None and not layout.matches(raw):
-            self.layouts = {k: (None if v is layout else v) for k, v in self.layouts.items()}
+            self.layouts[self._key(self.getter(msg))] = None
